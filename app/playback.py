@@ -64,14 +64,13 @@ UNTRAINED_SEED = 0
 def _untrained_arrays(
     obs_size: int, action: ActionSpec, hidden: tuple[int, ...]
 ) -> dict[str, np.ndarray]:
-    import torch
-
     from tl_core.agents.normalization import RunningNormalizer
     from tl_core.agents.policy import ActorCritic
 
     model = ActorCritic(obs_size, action, hidden)
-    model.initialise(torch.Generator().manual_seed(UNTRAINED_SEED))
-    return model.to_numpy(RunningNormalizer(obs_size)).arrays()
+    return model.numpy_policy(
+        model.initial_row(UNTRAINED_SEED), RunningNormalizer(obs_size)
+    ).arrays()
 
 
 def untrained_policy(

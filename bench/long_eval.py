@@ -74,8 +74,6 @@ def main() -> None:
         policy, env_id = checkpoint["policy"], checkpoint["config"]["env_id"]
         time_aware = checkpoint["config"]["time_aware"]
     else:
-        import torch
-
         from tl_core.agents.normalization import RunningNormalizer
         from tl_core.agents.policy import ActionSpec, ActorCritic
 
@@ -83,8 +81,7 @@ def main() -> None:
         env = make_env(env_id, 1000, False)
         size = env.observation_space.shape[0]
         model = ActorCritic(size, ActionSpec.from_space(env.action_space), (64, 64))
-        model.initialise(torch.Generator().manual_seed(0))
-        policy = model.to_numpy(RunningNormalizer(size))
+        policy = model.numpy_policy(model.initial_row(0), RunningNormalizer(size))
     raw = raw_rate(env_id, args.steps, time_aware)
     ours, episodes = policy_rate(policy, env_id, args.steps, time_aware)
     print(f"{env_id}: raw env (random actions) {raw:9.0f} steps/s")

@@ -1,4 +1,4 @@
-"""PPO with TA and PEB: its gradient, its handling of vector-env resets, and what it learns."""
+"""PPO with TA and PEB: its loss, its handling of episode ends, and what it learns."""
 
 import json
 import subprocess
@@ -11,7 +11,7 @@ import torch
 
 import tl_core  # noqa: F401
 from tl_core import exact
-from tl_core.agents.networks import FlatMLP, numpy_mlp
+from tl_core.agents.networks import MLP, RowLayout, numpy_mlp
 from tl_core.agents.ppo import PPO, PPOConfig
 from tl_core.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
 from tl_core.presets import get_preset, resolve
@@ -55,22 +55,22 @@ def counting_ppo(**kwargs):
         normalize_observations=False,
     )
     config.update(kwargs)
-    return PPO(PPOConfig(**config), seed=0)
+    return PPO(PPOConfig(**config), [0])
 
 
 def test_peb_bootstraps_from_the_final_observation_not_the_next_reset():
     ppo = counting_ppo(peb=True)
     policy = ppo.policy()
     rollout = ppo.collect_rollout()
-    truncations = np.argwhere(rollout.truncated)
+    truncations = np.argwhere(rollout.truncated[:, 0])
     assert len(truncations) == 4  # 8 steps per env, limit 3: truncated at steps 3 and 6
     for t, env in truncations:
-        episode = rollout.observations[t, env][1]
+        episode = rollout.observations[t, 0, env][1]
         final, reset = np.array([[3.0, episode]]), np.array([[0.0, episode + 1]])
-        assert rollout.observations[t, env][0] == 2.0  # the last step's input: 2 steps done
-        assert rollout.next_values[t, env] == pytest.approx(policy.value(final)[0])
-        assert rollout.next_values[t, env] != pytest.approx(policy.value(reset)[0])
-        assert rollout.observations[t + 1, env].tolist() == [0.0, episode + 1]
+        assert rollout.observations[t, 0, env][0] == 2.0  # the last step's input: 2 steps done
+        assert rollout.next_values[t, 0, env] == pytest.approx(policy.value(final)[0])
+        assert rollout.next_values[t, 0, env] != pytest.approx(policy.value(reset)[0])
+        assert rollout.observations[t + 1, 0, env].tolist() == [0.0, episode + 1]
 
 
 def test_standard_agent_never_uses_the_value_after_a_timeout():
@@ -106,9 +106,9 @@ def test_standard_agent_never_uses_the_value_after_a_timeout():
 def test_time_aware_input_runs_from_plus_one_and_reaches_minus_one_at_the_limit():
     ppo = counting_ppo(time_aware=True)
     rollout = ppo.collect_rollout()
-    features = rollout.observations[:3, 0, -1]
+    features = rollout.observations[:3, 0, 0, -1]
     assert features == pytest.approx(remaining_time_feature(np.arange(3), 3))
-    assert rollout.observations[3, 0, -1] == 1.0  # a new episode starts with all its time
+    assert rollout.observations[3, 0, 0, -1] == 1.0  # a new episode starts with all its time
 
 
 def test_terminations_end_episodes_without_bootstrap_in_peb():
@@ -123,63 +123,110 @@ def test_terminations_end_episodes_without_bootstrap_in_peb():
             normalize_observations=False,
             env_kwargs={"terminate_at": 2},
         ),
-        seed=0,
+        [0],
     )
     rollout = ppo.collect_rollout()
-    assert rollout.terminated[:, 0].tolist() == [False, True] * 4
+    assert rollout.terminated[:, 0, 0].tolist() == [False, True] * 4
     assert not rollout.truncated.any()
+
+
+def reference_loss(ppo, m, obs, actions, old_log_probs, advantages, returns):
+    """Member m's PPO loss written plainly for one network: torch.nn.functional layers and
+    torch.distributions, on the member's own weights (autograd gives its gradient)."""
+    config, model = ppo.config, ppo.model
+    row = model.layout.join(ppo.parameters)[m].clone().requires_grad_()
+
+    def mlp(net, x):
+        for index, layer in enumerate(net.layers):
+            weight = row[layer.weight.row].view(layer.shape)
+            x = torch.nn.functional.linear(x, weight.T, row[layer.bias.row])
+            if index < len(net.layers) - 1:
+                x = torch.tanh(x)
+        return x
+
+    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    out, value = mlp(model.policy_net, obs), mlp(model.value_net, obs)[:, 0]
+    if ppo.action.discrete:
+        dist = torch.distributions.Categorical(logits=out)
+        log_prob, entropy = dist.log_prob(actions), dist.entropy()
+    else:
+        dist = torch.distributions.Normal(out, torch.exp(row[model.log_std.row]))
+        log_prob, entropy = dist.log_prob(actions).sum(-1), dist.entropy().sum(-1)
+    ratio = torch.exp(log_prob - old_log_probs)
+    clipped = torch.clamp(ratio, 1.0 - config.clip_range, 1.0 + config.clip_range)
+    policy_loss = -torch.minimum(ratio * advantages, clipped * advantages).mean()
+    value_loss = ((value - returns) ** 2).mean()
+    loss = policy_loss - config.entropy_coef * entropy.mean() + config.value_coef * value_loss
+    loss.backward()
+    return loss.detach(), row.grad
 
 
 @pytest.mark.parametrize(
     "env_id, entropy", [("Hopper-v5", 0.0), ("Hopper-v5", 0.01), ("tl/QueueOfCars-v0", 0.01)]
 )
-def test_hand_written_gradient_equals_autograd(env_id, entropy):
+def test_the_group_loss_and_gradient_are_each_members_own(env_id, entropy):
+    """Each member's loss and gradient in the batched computation equal a plain one-network
+    implementation's, and the other members' data does not reach them."""
     limit = 15 if "Queue" in env_id else 1000
-    ppo = PPO(
-        PPOConfig(env_id=env_id, time_limit=limit, entropy_coef=entropy, time_aware=True), seed=0
-    )
+    config = PPOConfig(env_id=env_id, time_limit=limit, entropy_coef=entropy, time_aware=True)
+    ppo = PPO(config, [0, 1000])
     rollout = ppo.collect_rollout()
-    ppo.model.theta.add_(
-        torch.randn(ppo.model.theta.shape, generator=torch.Generator().manual_seed(1)) * 0.1
-    )  # ratios away from 1, some clipped
+    generator = torch.Generator().manual_seed(1)
+    with torch.no_grad():
+        for parameter in ppo.parameters:  # ratios away from 1, some clipped
+            parameter.add_(torch.randn(parameter.shape, generator=generator) * 0.1)
     n = 64
-    obs = torch.from_numpy(rollout.observations[:n, 0])
-    actions = torch.from_numpy(rollout.actions[:n, 0])
+    obs = torch.from_numpy(rollout.observations[:n, :, 0]).transpose(0, 1).contiguous()
+    actions = torch.from_numpy(rollout.actions[:n, :, 0]).transpose(0, 1).contiguous()
     actions = actions.long() if ppo.action.discrete else actions.float()
-    old = torch.from_numpy(rollout.log_probs[:n, 0]).float()
-    advantages = torch.randn(n, generator=torch.Generator().manual_seed(2))
-    returns = torch.randn(n, generator=torch.Generator().manual_seed(3))
-    ours, _ = ppo.loss_gradient(obs, actions, old, advantages, returns)
-    theta, loss = ppo.loss(obs, actions, old, advantages, returns)
-    loss.backward()
-    assert torch.allclose(ours, theta.grad, atol=1e-6)
-    assert theta.grad.abs().max() > 1e-3
+    old = torch.from_numpy(rollout.log_probs[:n, :, 0]).T.contiguous().float()
+    advantages = torch.randn(2, n, generator=generator)
+    returns = torch.randn(2, n, generator=generator)
+    report, total = ppo.losses(obs, actions, old, advantages, returns)
+    total.backward()
+    gradient = ppo.model.layout.join(
+        [torch.zeros_like(p) if p.grad is None else p.grad for p in ppo.parameters]
+    )
+    for m in range(2):
+        loss, expected = reference_loss(
+            ppo, m, obs[m], actions[m], old[m], advantages[m], returns[m]
+        )
+        policy_loss, value_loss, entropy_mean, _ = report[:, m]
+        ours = policy_loss - config.entropy_coef * entropy_mean + config.value_coef * value_loss
+        assert float(ours) == pytest.approx(float(loss), rel=1e-5, abs=1e-6)
+        assert torch.allclose(gradient[m], expected, atol=1e-6)
+        assert expected.abs().max() > 1e-3
 
 
 def test_numpy_forward_equals_the_torch_network():
-    mlp = FlatMLP((5, 16, 16, 3))
-    flat = torch.zeros(mlp.n_parameters)
-    mlp.initialise(flat, torch.Generator().manual_seed(0), output_gain=1.0)
-    x = torch.randn(7, 5)
-    out, _ = FlatMLP.forward(mlp.bind(flat), x)
-    assert np.allclose(
-        numpy_mlp(mlp.numpy_weights(flat), x.numpy().astype(np.float64)), out.numpy(), atol=1e-5
-    )
+    layout = RowLayout()
+    mlp = MLP((5, 16, 16, 3), layout)
+    rows = torch.zeros(2, layout.size)
+    for m in range(2):
+        mlp.initialise(rows[m], torch.Generator().manual_seed(m), output_gain=1.0)
+    x = torch.randn(2, 7, 5)
+    out = mlp.forward(layout.split(rows), x)
+    weights = mlp.numpy_weights(rows.numpy())
+    assert np.allclose(numpy_mlp(weights, x.numpy().astype(np.float64)), out.numpy(), atol=1e-5)
+    single = mlp.numpy_weights(rows[1].numpy())  # one member's own weights
+    assert np.allclose(numpy_mlp(single, x[1].numpy().astype(np.float64)), out[1], atol=1e-5)
+
+
+def parameters_after_two_updates(seed):
+    ppo = PPO(PPOConfig(env_id="InvertedPendulum-v5", time_limit=1000, rollout_steps=512), [seed])
+    ppo.train_iteration()
+    ppo.train_iteration()
+    return ppo.model.layout.join(ppo.parameters)
 
 
 def test_same_config_and_seed_give_the_same_numbers():
-    def two_updates(seed):
-        ppo = PPO(PPOConfig(env_id="InvertedPendulum-v5", time_limit=1000, rollout_steps=512), seed)
-        ppo.train_iteration()
-        ppo.train_iteration()
-        return ppo.model.theta.clone()
-
-    assert torch.equal(two_updates(0), two_updates(0))
-    assert not torch.equal(two_updates(0), two_updates(1000))
+    assert torch.equal(parameters_after_two_updates(0), parameters_after_two_updates(0))
+    assert not torch.equal(parameters_after_two_updates(0), parameters_after_two_updates(1000))
 
 
-def test_checkpoint_round_trip_and_damaged_files(tmp_path):
-    ppo = PPO(PPOConfig(env_id="InvertedPendulum-v5", time_limit=1000, rollout_steps=256), 0)
+def test_checkpoint_round_trip_resume_and_damaged_files(tmp_path):
+    config = PPOConfig(env_id="InvertedPendulum-v5", time_limit=1000, rollout_steps=256)
+    ppo = PPO(config, [0])
     ppo.train_iteration()
     policy = ppo.policy()
     path = save_checkpoint(
@@ -188,16 +235,29 @@ def test_checkpoint_round_trip_and_damaged_files(tmp_path):
         agent="standard",
         seed=0,
         policy=policy,
-        training_state=ppo.state(),
+        training_state=ppo.member_state(0),
         metrics={"return": 1.0},
     )
     loaded = load_checkpoint(path)
+    assert loaded["architecture"]["hidden_sizes"] == [64, 64]
+    assert loaded["architecture"]["activation"] == "tanh"
     obs = np.random.default_rng(0).standard_normal((4, 4))
     assert np.allclose(loaded["policy"].act(obs), policy.act(obs))
     assert np.allclose(loaded["policy"].value_of(obs), policy.value_of(obs))
-    resumed = PPO(ppo.config, 0)
-    resumed.load_state(loaded["training_state"])
-    assert torch.equal(resumed.model.theta, ppo.model.theta) and resumed.steps == 256
+    resumed = PPO(config, [0], [loaded["training_state"]])
+    assert resumed.steps == 256 and resumed.updates == 1
+    assert torch.equal(
+        resumed.model.layout.join(resumed.parameters), ppo.model.layout.join(ppo.parameters)
+    )
+    # resuming goes on exactly as the run that was never stopped (both start new episodes)
+    twin = PPO(config, [0], [ppo.member_state(0)])
+    resumed.train_iteration(), twin.train_iteration()
+    assert torch.equal(
+        resumed.model.layout.join(resumed.parameters), twin.model.layout.join(twin.parameters)
+    )
+    wider = PPOConfig(env_id="InvertedPendulum-v5", time_limit=1000, hidden_sizes=(32, 32))
+    with pytest.raises(ValueError, match="networks"):
+        PPO(wider, [0], [loaded["training_state"]])
     (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(CheckpointError, match=r"bad\.pt"):
         load_checkpoint(tmp_path / "bad.pt")

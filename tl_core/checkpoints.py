@@ -1,5 +1,8 @@
 """PPO checkpoints: one file with the run's config, its policy, and the state to resume it.
 
+The file records the networks' architecture (input, hidden and output sizes, activation);
+loading checks it against the weights it holds, and resuming against the run's config.
+
 The file is written with `torch.save` and read with `torch.load(weights_only=True)`: it holds
 tensors, numbers and strings only (the config as JSON), so loading one never runs code from
 it. A file is written to a temporary name and renamed, so a checkpoint is whole or absent.
@@ -15,9 +18,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from tl_core.agents.policy import NumpyActorCritic
+from tl_core.agents.policy import NumpyActorCritic, architecture
 
-FORMAT = "tl-ppo-checkpoint-1"
+FORMAT = "tl-ppo-checkpoint-2"
 
 
 class CheckpointError(ValueError):
@@ -41,6 +44,7 @@ def save_checkpoint(
         "config": json.dumps(config, default=list),
         "agent": agent,
         "seed": int(seed),
+        "architecture": json.dumps(architecture_of(policy)),
         "policy": {k: torch.as_tensor(np.asarray(v)) for k, v in policy.arrays().items()},
         "training_state": _tensors(training_state) if training_state is not None else {},
         "metrics": json.dumps(metrics),
@@ -63,20 +67,39 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         raise CheckpointError(
             f"{path} is not a readable checkpoint ({type(error).__name__}: {first_line})"
         ) from None
+    if isinstance(payload, dict) and payload.get("format") == "tl-ppo-checkpoint-1":
+        raise CheckpointError(
+            f"{path} was written before seed groups (tl-ppo-checkpoint-1): train it again"
+        )
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"{path} is not a {FORMAT} file")
     try:
         arrays = {k: v.numpy() for k, v in payload["policy"].items()}
+        policy = NumpyActorCritic.from_arrays(arrays)
+        recorded = json.loads(payload["architecture"])
+        if recorded != architecture_of(policy):
+            raise ValueError(
+                f"its weights are not the networks it records ({recorded}, found "
+                f"{architecture_of(policy)})"
+            )
         return {
             "config": json.loads(payload["config"]),
             "agent": payload["agent"],
             "seed": payload["seed"],
-            "policy": NumpyActorCritic.from_arrays(arrays),
+            "architecture": recorded,
+            "policy": policy,
             "training_state": payload["training_state"],
             "metrics": json.loads(payload["metrics"]),
         }
     except (KeyError, ValueError, TypeError, AttributeError) as error:
         raise CheckpointError(f"{path} is damaged: {error}") from None
+
+
+def architecture_of(policy: NumpyActorCritic) -> dict[str, Any]:
+    """The architecture a policy's weights have (`tl_core.agents.policy.architecture`)."""
+    weights = policy.policy_weights
+    hidden = tuple(int(w.shape[-1]) for w, _ in weights[:-1])
+    return architecture(int(weights[0][0].shape[0]), policy.action, hidden)
 
 
 def _tensors(state: dict[str, Any]) -> dict[str, Any]:

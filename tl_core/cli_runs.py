@@ -191,4 +191,4 @@ def add_runs_parser(commands, parser_class) -> None:
     for action in actions.choices.values():
         add_store_options(action)
         action.add_argument("--json", action="store_true")
-    add_executor_options(actions.choices["resume"])
+    add_executor_options(actions.choices["resume"], groups=False)  # a resume trains one run

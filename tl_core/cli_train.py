@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
 
 from tl_core.cli_format import format_eval, format_ppo, format_result, format_sweep
 from tl_core.presets import Preset, PresetError, get_preset, resolve
+from tl_core.runs.manager import DEFAULT_GROUP_SIZE
 from tl_core.train_tabular import AgentSwitches
 
 
@@ -26,26 +28,60 @@ def add_store_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--store", help="the run store (default: runs.sqlite in the data dir)")
 
 
-def add_executor_options(parser: argparse.ArgumentParser) -> None:
+MAX_GROUP_SIZE = 1024
+
+
+def add_executor_options(parser: argparse.ArgumentParser, groups: bool = True) -> None:
     parser.add_argument("--executor", choices=("local", "ray"), default="local")
     parser.add_argument("--ray-address", help="join this Ray cluster (default: start one)")
     parser.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     parser.add_argument("--force", action="store_true", help="retrain even if stored")
+    if groups:
+        parser.add_argument(
+            "--group-size",
+            type=int,
+            help="PPO seeds trained together in one process (default: "
+            f"{DEFAULT_GROUP_SIZE}); the numbers are each seed's alone",
+        )
+
+
+def group_size_of(args: argparse.Namespace) -> int:
+    size = getattr(args, "group_size", None)
+    if size is None:
+        return DEFAULT_GROUP_SIZE
+    if size < 1:
+        raise UsageError(f"--group-size must be at least 1, got {size}")
+    if size > MAX_GROUP_SIZE:
+        raise UsageError(f"--group-size must be at most {MAX_GROUP_SIZE}, got {size}")
+    return size
+
+
+def task_count(preset: Preset, configs: int, seeds: int, group_size: int) -> int:
+    """The tasks the manager makes of `configs` x `seeds` new runs: a tabular config's seeds
+    share one, a PPO config's seeds one per group."""
+    per_config = 1 if preset.kind == "tabular" else math.ceil(seeds / group_size)
+    return configs * per_config
 
 
 def open_manager(args: argparse.Namespace, tasks: int = 1):
+    """A run manager for the command; with local workers, no more of them than `tasks`."""
     from tl_core.runs import RunManager
 
     workers = args.workers
     if workers is not None and workers < 1:
         raise UsageError(f"--workers must be at least 1, got {workers}")
+    group_size = group_size_of(args)
     if workers is None and args.executor == "local":
         import os
 
         workers = max(1, min(os.cpu_count() or 1, tasks))
     try:
         return RunManager(
-            args.store, executor=args.executor, workers=workers, ray_address=args.ray_address
+            args.store,
+            executor=args.executor,
+            workers=workers,
+            ray_address=args.ray_address,
+            group_size=group_size,
         )
     except RuntimeError as error:  # StoreError, or Ray missing
         raise UsageError(str(error)) from None
@@ -215,8 +251,7 @@ def cmd_train(args: argparse.Namespace, emit) -> int:
     seeds = choose_seeds(preset.seeds, args.seeds, args.seed_list)
     check_runnable(preset, config, len(seeds))
     values = [None] if sweep is None else list(sweep[1])
-    tasks = len(seeds) if preset.kind == "ppo" else 1
-    manager = open_manager(args, tasks * len(values))
+    manager = open_manager(args, task_count(preset, len(values), len(seeds), group_size_of(args)))
     try:
         if sweep is None:
             result = run_and_collect(manager, preset, config, agent, seeds, args.force)
@@ -276,7 +311,7 @@ def cmd_sweep(args: argparse.Namespace, emit) -> int:
         for agent in agents
         for spec in specs_for(preset.name, preset.kind, c, agent, seeds)
     ]
-    tasks = len(specs) if preset.kind == "ppo" else len(configs) * len(agents)
+    tasks = task_count(preset, len(configs) * len(agents), len(seeds), group_size_of(args))
     manager = open_manager(args, tasks)
     try:
         submissions = manager.submit(specs, force=args.force)

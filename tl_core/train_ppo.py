@@ -1,10 +1,18 @@
-"""Train one PPO run (an experiment, an agent, a seed): learning curve, evaluation, checkpoint."""
+"""Train PPO runs of one configuration as a seed group: per member, its learning curve,
+evaluations, checkpoints and final metrics.
+
+`train_ppo_group` trains the members together (`tl_core.agents.ppo.PPO`); each member's
+numbers are what it would get alone. A member can be stopped on its own (`members_to_stop`,
+polled after every update): it is then no longer evaluated, saved or reported, while the
+others go on. Its share of the batch keeps being computed until the group ends, since taking
+it out would change nothing but the speed.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +24,72 @@ from tl_core.evaluation import evaluate
 from tl_core.presets import PPOExperiment
 from tl_core.train_tabular import AgentSwitches, with_switches
 
-Progress = Callable[[Any, dict[str, Any]], None]
+# on_progress(ppo, member, point) after each curve point of a member
+Progress = Callable[[Any, int, dict[str, Any]], None]
+
+
+@dataclasses.dataclass
+class Member:
+    """One run of a group: its seed, where its final checkpoint goes, and how to resume it."""
+
+    seed: int
+    checkpoint_path: str | Path | None = None
+    resume_state: dict[str, Any] | None = None
+    curve: dict[str, list] | None = None  # the curve so far, when resuming
+
+
+def train_ppo_group(
+    experiment: PPOExperiment,
+    agent: AgentSwitches,
+    members: Sequence[Member],
+    on_progress: Progress | None = None,
+    on_update: Callable[[Any], None] | None = None,
+    members_to_stop: Callable[[], set[int]] | None = None,
+) -> list[dict[str, Any] | None]:
+    """Train every member to `experiment.steps`; one result per member (None for a member
+    that was stopped). `on_update(ppo)` runs after every update and may raise to stop the
+    whole group."""
+    import torch
+
+    from tl_core.agents.ppo import PPO
+
+    torch.set_num_threads(1)  # several workers share few cores: one thread each is fastest
+    config = with_switches(experiment, agent)
+    states = [m.resume_state for m in members]
+    ppo = PPO(config, [m.seed for m in members], states if any(states) else None)
+    curves = [m.curve if m.curve is not None else {key: [] for key in CURVE_KEYS} for m in members]
+    active = set(range(len(members)))
+    started = time.perf_counter()
+    next_point = (ppo.steps // experiment.eval_every + 1) * experiment.eval_every
+    try:
+        while ppo.steps < experiment.steps and active:
+            stats = ppo.train_iteration()
+            if on_update is not None:
+                on_update(ppo)
+            if members_to_stop is not None:
+                active -= members_to_stop()
+            if ppo.steps >= next_point or ppo.steps >= experiment.steps:
+                next_point += experiment.eval_every
+                actor = ppo.actor()
+                for m in sorted(active):
+                    point = curve_point(
+                        ppo, m, actor.member(m), experiment, agent, members[m].seed, stats[m]
+                    )
+                    point["seconds"] = round(time.perf_counter() - started, 3)
+                    for key in CURVE_KEYS:
+                        curves[m][key].append(point[key])
+                    if on_progress is not None:
+                        on_progress(ppo, m, point)
+        seconds = time.perf_counter() - started
+        actor = ppo.actor()
+        return [
+            _final(ppo, m, actor.member(m), experiment, agent, members[m], curves[m], seconds)
+            if m in active
+            else None
+            for m in range(len(members))
+        ]
+    finally:
+        ppo.close()
 
 
 def train_ppo(
@@ -24,84 +97,53 @@ def train_ppo(
     agent: AgentSwitches,
     seed: int,
     checkpoint_path: str | Path | None = None,
-    on_progress: Progress | None = None,
-    resume_state: dict[str, Any] | None = None,
-    curve: dict[str, list] | None = None,
-    on_update: Callable[[Any], None] | None = None,
 ) -> dict[str, Any]:
-    """Train to `experiment.steps`; `on_progress(ppo, point)` after each curve point and
-    `on_update(ppo)` after every update (it may raise to stop the run).
+    """One run: a group of one."""
+    (result,) = train_ppo_group(experiment, agent, [Member(seed, checkpoint_path)])
+    return result
 
-    `resume_state` (from a checkpoint's `training_state`) and `curve` continue a run that was
-    interrupted: training goes on from its last saved update instead of from scratch.
-    """
-    import torch
 
-    from tl_core.agents.ppo import PPO
-
-    torch.set_num_threads(1)  # several workers share few cores: one thread each is fastest
-    config = with_switches(experiment, agent)
-    ppo = PPO(config, seed)
-    if resume_state is not None:
-        ppo.load_state(resume_state)
-    curve = curve if curve is not None else {key: [] for key in CURVE_KEYS}
-    started = time.perf_counter()
-    next_point = (ppo.steps // experiment.eval_every + 1) * experiment.eval_every
-    try:
-        while ppo.steps < experiment.steps:
-            stats = ppo.train_iteration()
-            if on_update is not None:
-                on_update(ppo)
-            if ppo.steps >= next_point or ppo.steps >= experiment.steps:
-                next_point += experiment.eval_every
-                point = curve_point(ppo, experiment, agent, seed, stats)
-                point["seconds"] = round(time.perf_counter() - started, 3)
-                for key in CURVE_KEYS:
-                    curve[key].append(point[key])
-                if on_progress is not None:
-                    on_progress(ppo, point)
-        seconds = time.perf_counter() - started
-        policy = ppo.policy()
-        final = evaluate(
-            policy,
-            experiment.env_id,
-            experiment.final_eval_limit,
-            agent.time_aware,
-            experiment.eval_episodes,
-            seed,
-            experiment.gamma,
-            experiment.env_kwargs,
+def _final(ppo, m, policy, experiment, agent, member: Member, curve, seconds) -> dict:
+    final = evaluate(
+        policy,
+        experiment.env_id,
+        experiment.final_eval_limit,
+        agent.time_aware,
+        experiment.eval_episodes,
+        member.seed,
+        experiment.gamma,
+        experiment.env_kwargs,
+    )
+    metrics = final_metrics(final, experiment, ppo, seconds)
+    resolved = dataclasses.asdict(ppo.config)
+    result: dict[str, Any] = {
+        "env": experiment.env_id,
+        "agent": agent.name,
+        "seed": member.seed,
+        "config": resolved,
+        "metrics": metrics,
+        "curve": curve,
+        "policy": policy,  # a NumpyActorCritic: for Python callers, not for JSON
+    }
+    if member.checkpoint_path is not None:
+        path = save_checkpoint(
+            member.checkpoint_path,
+            config=resolved,
+            agent=agent.name,
+            seed=member.seed,
+            policy=policy,
+            training_state=ppo.member_state(m),
+            metrics=metrics,
         )
-        metrics = final_metrics(final, experiment, ppo, seconds)
-        resolved = dataclasses.asdict(config)
-        result: dict[str, Any] = {
-            "env": experiment.env_id,
-            "agent": agent.name,
-            "seed": seed,
-            "config": resolved,
-            "metrics": metrics,
-            "curve": curve,
-            "policy": policy,  # a NumpyActorCritic: for Python callers, not for JSON
-        }
-        if checkpoint_path is not None:
-            path = save_checkpoint(
-                checkpoint_path,
-                config=resolved,
-                agent=agent.name,
-                seed=seed,
-                policy=policy,
-                training_state=ppo.state(),
-                metrics=metrics,
-            )
-            result["checkpoint"] = str(path)
-        return result
-    finally:
-        ppo.close()
+        result["checkpoint"] = str(path)
+    return result
 
 
-def curve_point(ppo, experiment: PPOExperiment, agent: AgentSwitches, seed: int, stats) -> dict:
+def curve_point(
+    ppo, m: int, policy, experiment: PPOExperiment, agent: AgentSwitches, seed: int, stats
+) -> dict:
     evaluation = evaluate(
-        ppo.policy(),
+        policy,
         experiment.env_id,
         experiment.curve_eval_limit,
         agent.time_aware,
@@ -110,7 +152,7 @@ def curve_point(ppo, experiment: PPOExperiment, agent: AgentSwitches, seed: int,
         experiment.gamma,
         experiment.env_kwargs,
     )
-    recent = [r for r, _ in ppo.finished_episodes[-20:]]
+    recent = [r for r, _ in ppo.finished_episodes[m][-20:]]
     return {
         "step": ppo.steps,
         "return": evaluation.get(experiment.metric, evaluation["return"]),
@@ -137,6 +179,7 @@ def final_metrics(final: dict, experiment: PPOExperiment, ppo, seconds: float) -
         "seconds": round(seconds, 3),
         "steps_per_second": round(ppo.steps / seconds, 1) if seconds > 0 else None,
         "metric": experiment.metric,
+        "group_size": ppo.members,  # the seeds trained together (steps_per_second is per run)
     }
     for key in ("targets", "final_qpos", "final_x"):
         if key in final:

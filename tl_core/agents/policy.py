@@ -1,9 +1,11 @@
 """The actor-critic's parameter layout, and acting with numpy copies of its weights.
 
-Training updates one flat torch vector (`ActorCritic.theta`); acting (rollouts, evaluations,
-the dashboard's live scenes) uses `NumpyActorCritic`, plain numpy arrays of the same weights
-and of the observation normaliser: no torch call per environment step, so a policy runs at
-nearly the environment's own rate, and a snapshot is a handful of arrays.
+Training updates a matrix of parameter rows, one per member of a seed group
+(`ActorCritic` gives the layout of a row); acting uses numpy copies of the same weights and of
+the observation normaliser: `GroupActor` for a group's rollout, `NumpyActorCritic` for one
+policy (evaluations, the dashboard's live scenes, snapshots, checkpoints). No torch call per
+environment step, so a policy runs at nearly the environment's own rate, and a snapshot is a
+handful of arrays.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from tl_core.agents.networks import FlatMLP, numpy_mlp
+from tl_core.agents.networks import ACTIVATION, MLP, RowLayout, numpy_mlp
 from tl_core.agents.normalization import RunningNormalizer
 
 LOG_2PI = math.log(2.0 * math.pi)
@@ -43,32 +45,120 @@ class ActionSpec:
 
 
 class ActorCritic:
-    """A policy network (Gaussian mean or categorical logits, plus a state-independent log
-    standard deviation for Box actions) and a separate value network, in one flat vector."""
+    """The layout of a member's parameter row: a policy network (Gaussian mean or categorical
+    logits, plus a state-independent log standard deviation for Box actions) and a separate
+    value network (`tl_core.agents.networks`)."""
 
     def __init__(self, obs_size: int, action: ActionSpec, hidden: tuple[int, ...]) -> None:
         self.obs_size = obs_size
         self.action = action
-        self.policy_net = FlatMLP((obs_size, *hidden, action.size))
-        start = self.policy_net.stop
-        self.log_std = slice(start, start + (0 if action.discrete else action.size))
-        self.value_net = FlatMLP((obs_size, *hidden, 1), offset=self.log_std.stop)
-        self.theta = torch.zeros(self.value_net.stop)
-        self.policy_params = self.policy_net.bind(self.theta)
-        self.value_params = self.value_net.bind(self.theta)
+        self.hidden = tuple(hidden)
+        layout = RowLayout()
+        self.policy_net = MLP((obs_size, *hidden, action.size), layout)
+        self.log_std = layout.allocate(0 if action.discrete else action.size)
+        self.value_net = MLP((obs_size, *hidden, 1), layout)
+        self.layout = layout
+        self.row_size = layout.size
 
-    def initialise(self, generator: torch.Generator) -> None:
-        self.policy_net.initialise(self.theta, generator, output_gain=0.01)
-        self.value_net.initialise(self.theta, generator, output_gain=1.0)
-        self.theta[self.log_std] = 0.0
+    def initial_row(self, seed: int) -> torch.Tensor:
+        """A member's initial parameters, drawn from its own seed."""
+        generator = torch.Generator().manual_seed(int(seed))
+        row = torch.zeros(self.row_size)
+        self.policy_net.initialise(row, generator, output_gain=0.01)
+        self.value_net.initialise(row, generator, output_gain=1.0)
+        return row
 
-    def to_numpy(self, normalizer: RunningNormalizer) -> NumpyActorCritic:
+    def numpy_policy(self, row: torch.Tensor, normalizer: RunningNormalizer) -> NumpyActorCritic:
+        """One member's parameter row as a policy that acts with numpy."""
+        rows = row.detach()[None].numpy()
         return NumpyActorCritic(
-            self.policy_net.numpy_weights(self.theta),
-            self.value_net.numpy_weights(self.theta),
-            self.theta[self.log_std].numpy().astype(np.float64).copy(),
+            [(w[0], b[0]) for w, b in self.policy_net.numpy_weights(rows)],
+            [(w[0], b[0]) for w, b in self.value_net.numpy_weights(rows)],
+            rows[0, self.log_std.row].astype(np.float64),
             self.action,
             normalizer.frozen_copy(),
+        )
+
+    def log_std_and_inverse(self, parameters: list[torch.Tensor]):
+        """(log std, 1 / std), (G, action size) each; exp runs on the whole padded tensor."""
+        padded_log_std = parameters[self.log_std.index]
+        size = self.action.size
+        return padded_log_std[:, :size], torch.exp(-padded_log_std)[:, :size]
+
+    def architecture(self) -> dict:
+        return architecture(self.obs_size, self.action, self.hidden)
+
+    def actor(self, parameters: list[torch.Tensor], normalizers) -> GroupActor:
+        """The members' current policies as numpy arrays, for acting in a rollout."""
+        rows = self.layout.join(parameters).numpy()
+        return GroupActor(
+            self.policy_net.numpy_weights(rows),
+            self.value_net.numpy_weights(rows),
+            rows[:, self.log_std.row].astype(np.float64),
+            self.action,
+            normalizers,
+        )
+
+
+def architecture(obs_size: int, action: ActionSpec, hidden: tuple[int, ...]) -> dict:
+    """What a checkpoint records of its networks, and checks when it is loaded."""
+    return {
+        "obs_size": int(obs_size),
+        "action_size": int(action.size),
+        "discrete": bool(action.discrete),
+        "hidden_sizes": [int(h) for h in hidden],
+        "activation": ACTIVATION,
+    }
+
+
+class GroupActor:
+    """A group's policies as stacked numpy arrays: one batched forward pass per env step.
+
+    Observations are (members, envs, obs) and already normalised; each member samples with
+    its own generator. `member(m)` is member m's policy alone, as evaluations and snapshots
+    use it.
+    """
+
+    def __init__(self, policy_weights, value_weights, log_std, action: ActionSpec, normalizers):
+        self.policy_weights = policy_weights
+        self.value_weights = value_weights
+        self.log_std = log_std
+        self.action = action
+        self.normalizers = normalizers
+        self._low = np.asarray(action.low)
+        self._high = np.asarray(action.high)
+
+    def value(self, obs: np.ndarray) -> np.ndarray:
+        return numpy_mlp(self.value_weights, obs)[..., 0]
+
+    def sample(self, obs: np.ndarray, rngs: list[np.random.Generator]):
+        """(action, log-probability, value), each (members, envs, ...)."""
+        out = numpy_mlp(self.policy_weights, obs)
+        value = self.value(obs)
+        if self.action.discrete:
+            log_probs = log_softmax(out)
+            cumulative = np.cumsum(np.exp(log_probs), axis=-1)
+            u = np.stack([rng.random((out.shape[1], 1)) for rng in rngs])
+            action = np.minimum((cumulative < u).sum(-1), self.action.size - 1)
+            return action, np.take_along_axis(log_probs, action[..., None], -1)[..., 0], value
+        noise = np.stack([rng.standard_normal(out.shape[1:]) for rng in rngs])
+        log_std = self.log_std[:, None, :]
+        action = out + np.exp(log_std) * noise
+        return action, gaussian_log_prob(action, out, log_std), value
+
+    def to_env(self, action: np.ndarray) -> np.ndarray:
+        """Sampled actions as the environments take them (clipped to a Box's bounds)."""
+        if self.action.discrete:
+            return action
+        return np.clip(action, self._low, self._high)
+
+    def member(self, m: int) -> NumpyActorCritic:
+        return NumpyActorCritic(
+            [(w[m], b[m]) for w, b in self.policy_weights],
+            [(w[m], b[m]) for w, b in self.value_weights],
+            self.log_std[m].copy(),
+            self.action,
+            self.normalizers.member(m),
         )
 
 

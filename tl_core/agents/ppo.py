@@ -1,73 +1,49 @@
-"""Proximal Policy Optimization (clipped objective, GAE) with the paper's two switches.
+"""Proximal Policy Optimization (clipped objective, GAE) with the paper's two switches, for a
+group of seeds of one configuration trained at once.
 
 Defaults are the paper's (Schulman et al. 2017's MuJoCo settings, run through OpenAI
-Baselines): 2048 steps per update in total over the vector envs, Adam at 3e-4, 10 epochs of
-minibatches of 64, gamma 0.99, lambda 0.95, clip 0.2, two 64-unit tanh layers for separate
-policy and value networks, no entropy bonus. Observations are normalised by running
-statistics (`tl_core.agents.normalization`).
+Baselines): 2048 steps per update in total over a member's vector envs, Adam at 3e-4 with
+eps 1e-5, 10 epochs of minibatches of 64, gamma 0.99, lambda 0.95, clip 0.2, two 64-unit tanh
+layers for separate policy and value networks, no entropy bonus, gradient norm 0.5.
+Observations are normalised by running statistics (`tl_core.agents.normalization`).
 
-- TA: the remaining-time feature is appended to the observation (`make_env` applies
-  `tl_core.time_limits.RemainingTimeObservation`, the same rule the tabular agents use).
+- TA: the remaining-time feature is appended to the observation (`tl_core.vector_envs`,
+  with `tl_core.time_limits.remaining_time_feature`, the rule the tabular agents use).
 - PEB: at a time-limit truncation GAE bootstraps from V(final observation), at a termination
   from 0 (`tl_core.time_limits.gae_advantages`, section 3.1).
 - standard: a truncation is a termination, as the 2018 baselines had it.
 
-A rollout steps a Gymnasium vector env that resets an episode in the step that ends it: the
-observation it returns is the next episode's first one, and the truncated episode's final
-observation comes in `info["final_obs"]`, from which PEB bootstraps.
+A seed group: G members (seeds) of one configuration. Per environment step one batched
+forward pass acts for every member's environments; per minibatch one batched loss, one
+backward pass and one Adam step update every member. Each member keeps its own random
+generator (actions, minibatch order), observation normaliser, Adam moments, episodes and
+evaluations, and every reduction stays within a member, so a member's numbers are the same
+alone (G = 1 runs this same code) or among others (`tests/test_seed_groups.py`).
 """
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
-from tl_core.agents.networks import FlatMLP
-from tl_core.agents.normalization import RunningNormalizer
-from tl_core.agents.policy import LOG_2PI, ActionSpec, ActorCritic, NumpyActorCritic
+from tl_core.agents.networks import numpy_mlp
+from tl_core.agents.normalization import GroupNormalizer
+from tl_core.agents.policy import LOG_2PI, ActionSpec, ActorCritic, GroupActor, NumpyActorCritic
 from tl_core.agents.ppo_config import PPOConfig
-from tl_core.env_factory import make_vector_env
 from tl_core.time_limits import gae_advantages
+from tl_core.vector_envs import GroupEnvs
 
-
-class FlatAdam:
-    """Adam (Kingma & Ba) on one flat parameter vector, eps 1e-5 as in OpenAI Baselines' PPO.
-
-    The same update as `torch.optim.Adam`, without its per-call bookkeeping, which costs more
-    than the arithmetic for PPO's small networks.
-    """
-
-    def __init__(self, theta: torch.Tensor, lr: float, betas=(0.9, 0.999), eps: float = 1e-5):
-        self.theta, self.lr, self.betas, self.eps = theta, lr, betas, eps
-        self.first = torch.zeros_like(theta)
-        self.second = torch.zeros_like(theta)
-        self.t = 0
-
-    def step(self, gradient: torch.Tensor) -> None:
-        beta1, beta2 = self.betas
-        self.t += 1
-        self.first.mul_(beta1).add_(gradient, alpha=1.0 - beta1)
-        self.second.mul_(beta2).addcmul_(gradient, gradient, value=1.0 - beta2)
-        correction1 = 1.0 - beta1**self.t
-        correction2 = 1.0 - beta2**self.t
-        denominator = (self.second / correction2).sqrt_().add_(self.eps)
-        self.theta.addcdiv_(self.first, denominator, value=-self.lr / correction1)
-
-    def state_dict(self) -> dict[str, Any]:
-        return {"first": self.first.clone(), "second": self.second.clone(), "t": self.t}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.first.copy_(state["first"])
-        self.second.copy_(state["second"])
-        self.t = int(state["t"])
+ADAM_EPS = 1e-5  # OpenAI Baselines' PPO2 (torch's default is 1e-8)
 
 
 @dataclass
 class Rollout:
-    """One batch of experience, arrays of shape (steps per env, envs, ...)."""
+    """One batch of experience, arrays of shape (steps per env, members, envs, ...)."""
 
     observations: np.ndarray  # normalised, as the networks saw them
     actions: np.ndarray
@@ -80,244 +56,331 @@ class Rollout:
 
 
 class PPO:
-    def __init__(self, config: PPOConfig, seed: int) -> None:
+    """PPO for the members `seeds` of one configuration (`PPO(config, [seed])` for one)."""
+
+    def __init__(
+        self,
+        config: PPOConfig,
+        seeds: Sequence[int],
+        states: Sequence[dict[str, Any] | None] | None = None,
+    ) -> None:
         self.config = config
-        self.seed = int(seed)
-        self.envs = make_vector_env(
-            config.env_id, config.n_envs, config.time_limit, config.time_aware, config.env_kwargs
+        self.seeds = [int(s) for s in seeds]
+        if not self.seeds:
+            raise ValueError("a seed group needs at least one seed")
+        members, n = len(self.seeds), config.n_envs
+        self.envs = GroupEnvs(
+            config.env_id,
+            self.seeds,
+            n,
+            config.time_limit,
+            config.time_aware,
+            config.env_kwargs,
+            config.env_backend,
         )
         self.action = ActionSpec.from_space(self.envs.single_action_space)
         obs_size = int(self.envs.single_observation_space.shape[0])
         self.model = ActorCritic(obs_size, self.action, config.hidden_sizes)
-        self.model.initialise(torch.Generator().manual_seed(self.seed))
-        self.optimizer = FlatAdam(self.model.theta, lr=config.learning_rate)
-        self._gradient = torch.zeros_like(self.model.theta)
-        self._policy_grads = self.model.policy_net.bind(self._gradient)
-        self._value_grads = self.model.value_net.bind(self._gradient)
-        self.normalizer = RunningNormalizer(
-            obs_size, skip_last=config.time_aware, enabled=config.normalize_observations
+        rows = torch.stack([self.model.initial_row(seed) for seed in self.seeds])
+        # one tensor per parameter, (members, ...): see `tl_core.agents.networks`
+        self.parameters = [p.requires_grad_() for p in self.model.layout.split(rows)]
+        self._trained = [p for p in self.parameters if p.numel()]
+        self.optimizer = torch.optim.Adam(
+            self._trained, lr=config.learning_rate, eps=ADAM_EPS, foreach=True
         )
-        self.rng = np.random.default_rng(self.seed)
-        seeds = [self.seed + i for i in range(config.n_envs)]
-        self.obs, _ = self.envs.reset(seed=seeds)
+        self.normalizer = GroupNormalizer(
+            members, obs_size, skip_last=config.time_aware, enabled=config.normalize_observations
+        )
+        self.rngs = [np.random.default_rng(seed) for seed in self.seeds]
         self.steps = 0
         self.updates = 0
-        self._episode_return = np.zeros(config.n_envs)
-        self._episode_length = np.zeros(config.n_envs, dtype=np.int64)
-        self.finished_episodes: list[
-            tuple[float, int]
-        ] = []  # (return, length) of training episodes
+        if states is not None:
+            self._load_states(states)
+        self.obs = self.envs.reset().reshape(members, n, obs_size)
+        self._episode_return = np.zeros((members, n))
+        self._episode_length = np.zeros((members, n), dtype=np.int64)
+        # per member: (return, length) of its finished training episodes
+        self.finished_episodes: list[list[tuple[float, int]]] = [[] for _ in self.seeds]
+
+    @property
+    def members(self) -> int:
+        return len(self.seeds)
 
     # -- acting -------------------------------------------------------------------------------
 
-    def policy(self) -> NumpyActorCritic:
-        """The current policy as numpy arrays (with the normaliser's current statistics)."""
-        return self.model.to_numpy(self.normalizer)
+    def actor(self) -> GroupActor:
+        """Every member's current policy as numpy arrays (with its normaliser's statistics)."""
+        return self.model.actor(self.parameters, self.normalizer)
+
+    def policy(self, m: int = 0) -> NumpyActorCritic:
+        """Member m's current policy, on its own."""
+        return self.actor().member(m)
 
     def collect_rollout(self) -> Rollout:
-        steps = self.config.rollout_steps // self.config.n_envs
-        n = self.config.n_envs
-        policy = self.policy()
+        config = self.config
+        steps, g, n = config.rollout_steps // config.n_envs, self.members, config.n_envs
+        actor = self.actor()
         obs_size = self.model.obs_size
-        observations = np.zeros((steps, n, obs_size), dtype=np.float32)
+        observations = np.zeros((steps, g, n, obs_size), dtype=np.float32)
         action_shape = () if self.action.discrete else (self.action.size,)
-        actions = np.zeros((steps, n, *action_shape), np.int64 if self.action.discrete else None)
-        log_probs, values, rewards = (
-            np.zeros((steps, n)),
-            np.zeros((steps, n)),
-            np.zeros((steps, n)),
-        )
-        terminated = np.zeros((steps, n), dtype=bool)
-        truncated = np.zeros((steps, n), dtype=bool)
-        final_values = {}  # (t, env) -> V(final observation) of a truncated episode (PEB)
+        action_type = np.int64 if self.action.discrete else np.float64
+        actions = np.zeros((steps, g, n, *action_shape), action_type)
+        log_probs, values, rewards = (np.zeros((steps, g, n)) for _ in range(3))
+        terminated = np.zeros((steps, g, n), dtype=bool)
+        truncated = np.zeros((steps, g, n), dtype=bool)
+        final_values = {}  # (t, member, env) -> V(final observation) of a truncation (PEB)
 
         for t in range(steps):
             self.normalizer.update(self.obs)
             observations[t] = self.normalizer(self.obs)
-            actions[t], log_probs[t], values[t] = policy.sample(observations[t], self.rng)
-            self.obs, rewards[t], terminated[t], truncated[t], info = self.envs.step(
-                policy.to_env(actions[t])
-            )
+            actions[t], log_probs[t], values[t] = actor.sample(observations[t], self.rngs)
+            result = self.envs.step(actor.to_env(actions[t]).reshape(g * n, *action_shape))
+            self.obs = result.observations.reshape(g, n, obs_size)
+            rewards[t] = result.rewards.reshape(g, n)
+            terminated[t] = result.terminated.reshape(g, n)
+            truncated[t] = result.truncated.reshape(g, n)
             self._track_episodes(rewards[t], terminated[t] | truncated[t])
-            if self.config.peb and "final_obs" in info:
-                for env in np.flatnonzero(truncated[t] & ~terminated[t]):
-                    final = self.normalizer(np.asarray(info["final_obs"][env])[None])
-                    final_values[t, env] = float(policy.value(final)[0])
+            if config.peb:
+                for row, final in result.final_observations.items():
+                    m, env = divmod(row, n)
+                    if truncated[t, m, env]:
+                        final_values[t, m, env] = self._member_value(actor, m, final)
 
         next_values = np.empty_like(values)
         next_values[:-1] = values[1:]  # the next state, when the episode goes on
-        next_values[-1] = policy.value(self.normalizer(self.obs))
-        for (t, env), value in final_values.items():
-            next_values[t, env] = value
+        next_values[-1] = actor.value(self.normalizer(self.obs))
+        for (t, m, env), value in final_values.items():
+            next_values[t, m, env] = value
         self.steps += steps * n
         return Rollout(
             observations, actions, log_probs, values, rewards, terminated, truncated, next_values
         )
+
+    def _member_value(self, actor: GroupActor, m: int, raw_obs: np.ndarray) -> float:
+        """V of one raw observation under member m's statistics, as its own arrays compute it
+        (a computation that does not involve the other members)."""
+        weights = [(w[m], b[m]) for w, b in actor.value_weights]
+        return float(numpy_mlp(weights, self.normalizer.member(m)(raw_obs[None]))[0, 0])
 
     def _track_episodes(self, rewards: np.ndarray, ended: np.ndarray) -> None:
         self._episode_return += rewards
         self._episode_length += 1
         if not ended.any():
             return
-        for env in np.flatnonzero(ended):
-            self.finished_episodes.append(
-                (float(self._episode_return[env]), int(self._episode_length[env]))
+        for m, env in zip(*np.nonzero(ended), strict=True):
+            self.finished_episodes[m].append(
+                (float(self._episode_return[m, env]), int(self._episode_length[m, env]))
             )
         self._episode_return[ended] = 0.0
         self._episode_length[ended] = 0
 
     # -- learning -----------------------------------------------------------------------------
 
-    def update(self, rollout: Rollout) -> dict[str, float]:
+    def update(self, rollout: Rollout) -> list[dict[str, float]]:
+        """The PPO update of every member from its own experience; each member's statistics."""
         config = self.config
+        steps, g, n = rollout.rewards.shape
+        flat = (steps, g * n)
         advantages, returns = gae_advantages(
-            rollout.rewards,
-            rollout.values,
-            rollout.next_values,
-            rollout.terminated,
-            rollout.truncated,
+            rollout.rewards.reshape(flat),
+            rollout.values.reshape(flat),
+            rollout.next_values.reshape(flat),
+            rollout.terminated.reshape(flat),
+            rollout.truncated.reshape(flat),
             config.gamma,
             config.gae_lambda,
             config.peb,
         )
-        batch = config.rollout_steps
-        observations = torch.from_numpy(rollout.observations.reshape(batch, -1))
-        actions = torch.from_numpy(rollout.actions.reshape(batch, *rollout.actions.shape[2:]))
-        actions = actions.long() if self.action.discrete else actions.float()
-        old_log_probs = torch.from_numpy(rollout.log_probs.reshape(batch)).float()
-        advantages_t = torch.from_numpy(advantages.reshape(batch)).float()
-        returns_t = torch.from_numpy(returns.reshape(batch)).float()
+        batch = steps * n
 
-        stats = {"policy_loss": 0.0, "value_loss": 0.0, "entropy": 0.0, "clip_fraction": 0.0}
+        def per_member(array: np.ndarray) -> torch.Tensor:
+            """(steps, members, envs, ...) -> (members, steps * envs, ...), member-major."""
+            array = array.reshape(steps, g, n, *array.shape[3:])
+            return torch.from_numpy(
+                np.ascontiguousarray(np.moveaxis(array, 1, 0).reshape(g, batch, *array.shape[3:]))
+            )
+
+        observations = per_member(rollout.observations)
+        actions = per_member(rollout.actions)
+        actions = actions.long() if self.action.discrete else actions.float()
+        old_log_probs = per_member(rollout.log_probs).float()
+        advantages_t = per_member(advantages.reshape(steps, g, n)).float()
+        returns_t = per_member(returns.reshape(steps, g, n)).float()
+
+        totals = torch.zeros(4, g)
         size = config.minibatch_size
+        members = torch.arange(g)[:, None]
         for epoch in range(config.epochs):
-            order = torch.from_numpy(self.rng.permutation(batch))
+            order = torch.from_numpy(np.stack([rng.permutation(batch) for rng in self.rngs]))
             shuffled = [
-                t[order] for t in (observations, actions, old_log_probs, advantages_t, returns_t)
+                t[members, order]
+                for t in (observations, actions, old_log_probs, advantages_t, returns_t)
             ]
             last_epoch = epoch == config.epochs - 1
             for start in range(0, batch, size):
-                minibatch = [t[start : start + size] for t in shuffled]
-                gradient, losses = self.loss_gradient(*minibatch, report=last_epoch)
-                norm = float(torch.linalg.vector_norm(gradient))
-                if norm > config.max_grad_norm:
-                    gradient.mul_(config.max_grad_norm / (norm + 1e-6))
-                self.optimizer.step(gradient)
-                for key, value in losses.items():
-                    stats[key] += value * size / batch  # the last epoch's means
+                minibatch = [t[:, start : start + size] for t in shuffled]
+                losses = self.minibatch_step(*minibatch)
+                if last_epoch:
+                    totals += losses * (minibatch[0].shape[1] / batch)  # the last epoch's means
         self.updates += 1
-        explained = 1.0 - np.var(returns - rollout.values) / max(np.var(returns), 1e-12)
-        return {**stats, "explained_variance": float(explained)}
+        values = rollout.values.reshape(steps, g, n)
+        returns = returns.reshape(steps, g, n)
+        stats = []
+        for m in range(g):
+            explained = 1.0 - np.var(returns[:, m] - values[:, m]) / max(
+                np.var(returns[:, m]), 1e-12
+            )
+            policy_loss, value_loss, entropy, clip_fraction = (float(x) for x in totals[:, m])
+            stats.append(
+                {
+                    "policy_loss": policy_loss,
+                    "value_loss": value_loss,
+                    "entropy": entropy,
+                    "clip_fraction": clip_fraction,
+                    "explained_variance": float(explained),
+                }
+            )
+        return stats
 
-    def loss_gradient(self, obs, actions, old_log_probs, advantages, returns, report=True):
-        """The gradient of the PPO loss on one minibatch, in the layout of `theta`.
+    def minibatch_step(self, obs, actions, old_log_probs, advantages, returns) -> torch.Tensor:
+        """One gradient step of every member on its own minibatch (tensors of shape
+        (members, minibatch, ...)); returns each member's (policy loss, value loss, entropy,
+        clip fraction), shape (4, members)."""
+        losses, total = self.losses(obs, actions, old_log_probs, advantages, returns)
+        self.optimizer.zero_grad(set_to_none=False)
+        total.backward()
+        gradients = [p.grad for p in self._trained]
+        # gradient-norm clipping per member: one norm over all of a member's parameters
+        # (summed tensor by tensor: a sum over a stacked (tensors, G) matrix would reduce
+        # along different axes, in a different order, when G = 1)
+        squares = [g.square().sum(1) for g in gradients]
+        norms = functools.reduce(torch.add, squares).sqrt()
+        limit = self.config.max_grad_norm
+        scale = torch.where(norms > limit, limit / (norms + 1e-6), torch.ones_like(norms))
+        torch._foreach_mul_(gradients, [scale[:, None]] * len(gradients))
+        self.optimizer.step()
+        return losses
+
+    def losses(self, obs, actions, old_log_probs, advantages, returns):
+        """Every member's PPO loss on its minibatch, and their sum (what backward runs on):
 
         L = -mean(min(r A, clip(r, 1 - eps, 1 + eps) A)) - c_H mean(H) + c_V mean((V - R)^2),
-        with r = pi(a|s) / pi_old(a|s) and A normalised within the minibatch. Its derivative
-        with respect to the networks' outputs is written out below (a test checks it against
-        autograd) and `FlatMLP.backward` carries it through the two networks.
+        with r = pi(a|s) / pi_old(a|s) and A normalised within the member's minibatch.
         """
-        config, model = self.config, self.model
-        batch = len(obs)
-        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-        policy_out, policy_activations = model.policy_net.forward(model.policy_params, obs)
-        value_out, value_activations = model.value_net.forward(model.value_params, obs)
-
+        config, model, theta = self.config, self.model, self.parameters
+        advantages = (advantages - advantages.mean(1, keepdim=True)) / (
+            advantages.std(1, keepdim=True) + 1e-8
+        )
+        policy_out = model.policy_net.forward(theta, obs)
+        value_out = model.value_net.forward(theta, obs)[..., 0]
         if self.action.discrete:
             log_p = torch.log_softmax(policy_out, dim=-1)
-            p = log_p.exp()
-            log_prob = log_p.gather(-1, actions[:, None])[:, 0]
-            entropy = -(p * log_p).sum(-1)
-        else:
-            log_std = model.theta[model.log_std]
-            inverse_std = torch.exp(-log_std)
-            z = (actions - policy_out) * inverse_std
-            log_prob = (-0.5 * z * z - log_std - 0.5 * LOG_2PI).sum(-1)
-            entropy = (log_std + 0.5 * (1.0 + LOG_2PI)).sum().expand(batch)
-
-        ratio = torch.exp(log_prob - old_log_probs)
-        clipped = torch.clamp(ratio, 1.0 - config.clip_range, 1.0 + config.clip_range)
-        surrogate = torch.minimum(ratio * advantages, clipped * advantages)
-        # dL/dlog_prob: the unclipped term is the minimum (or ties with it) -> -A r / batch;
-        # where the clipped term is the smaller one, it does not depend on the parameters.
-        unclipped_is_min = ratio * advantages <= clipped * advantages
-        d_log_prob = torch.where(unclipped_is_min, -advantages * ratio, 0.0) / batch
-
-        gradient = self._gradient
-        if self.action.discrete:
-            one_hot = torch.nn.functional.one_hot(actions, self.action.size).to(p.dtype)
-            d_out = d_log_prob[:, None] * (one_hot - p)
-            # -c_H mean(H), with dH/dlogits = -p (log p + H)
-            d_out += (config.entropy_coef / batch) * p * (log_p + entropy[:, None])
-        else:
-            d_out = d_log_prob[:, None] * z * inverse_std
-            d_log_std = (d_log_prob[:, None] * (z * z - 1.0)).sum(0) - config.entropy_coef
-            gradient[model.log_std] = d_log_std
-        d_value = (2.0 * config.value_coef / batch) * (value_out - returns[:, None])
-        FlatMLP.backward(model.policy_params, policy_activations, d_out, self._policy_grads)
-        FlatMLP.backward(model.value_params, value_activations, d_value, self._value_grads)
-
-        if not report:
-            return gradient, {}
-        value_loss = ((value_out[:, 0] - returns) ** 2).mean()
-        losses = {
-            "policy_loss": -float(surrogate.mean()),
-            "value_loss": float(value_loss),
-            "entropy": float(entropy.mean()),
-            "clip_fraction": float(((ratio - 1.0).abs() > config.clip_range).float().mean()),
-        }
-        return gradient, losses
-
-    def loss(self, obs, actions, old_log_probs, advantages, returns) -> torch.Tensor:
-        """The same loss through autograd, for checking `loss_gradient` (not used to train)."""
-        config, model = self.config, self.model
-        theta = model.theta.clone().requires_grad_()
-        policy_out, _ = FlatMLP.forward(model.policy_net.bind(theta), obs)
-        value_out, _ = FlatMLP.forward(model.value_net.bind(theta), obs)
-        advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-        if self.action.discrete:
-            log_p = torch.log_softmax(policy_out, dim=-1)
-            log_prob = log_p.gather(-1, actions[:, None])[:, 0]
+            log_prob = log_p.gather(-1, actions[..., None])[..., 0]
             entropy = -(log_p.exp() * log_p).sum(-1)
         else:
-            log_std = theta[model.log_std]
-            dist = torch.distributions.Normal(policy_out, torch.exp(log_std))
-            log_prob = dist.log_prob(actions).sum(-1)
-            entropy = dist.entropy().sum(-1)
+            log_std, inverse_std = model.log_std_and_inverse(theta)
+            z = (actions - policy_out) * inverse_std[:, None, :]
+            log_prob = (-0.5 * z * z - log_std[:, None, :] - 0.5 * LOG_2PI).sum(-1)
+            entropy = (log_std + 0.5 * (1.0 + LOG_2PI)).sum(-1, keepdim=True).expand_as(log_prob)
         ratio = torch.exp(log_prob - old_log_probs)
         clipped = torch.clamp(ratio, 1.0 - config.clip_range, 1.0 + config.clip_range)
-        policy_loss = -torch.minimum(ratio * advantages, clipped * advantages).mean()
-        value_loss = ((value_out[:, 0] - returns) ** 2).mean()
-        return (
-            theta,
-            policy_loss - config.entropy_coef * entropy.mean() + config.value_coef * value_loss,
+        policy_loss = -torch.minimum(ratio * advantages, clipped * advantages).mean(1)
+        value_loss = ((value_out - returns) ** 2).mean(1)
+        entropy_mean = entropy.mean(1)
+        per_member = (
+            policy_loss - config.entropy_coef * entropy_mean + config.value_coef * value_loss
         )
+        with torch.no_grad():
+            clip_fraction = ((ratio - 1.0).abs() > config.clip_range).float().mean(1)
+            report = torch.stack([policy_loss, value_loss, entropy_mean, clip_fraction])
+        return report, per_member.sum()
 
-    def train_iteration(self) -> dict[str, float]:
+    def train_iteration(self) -> list[dict[str, float]]:
         return self.update(self.collect_rollout())
 
     # -- saving -------------------------------------------------------------------------------
 
-    def state(self) -> dict[str, Any]:
-        """Everything needed to go on training exactly where this left off."""
+    def member_state(self, m: int) -> dict[str, Any]:
+        """Everything needed for member m to go on training exactly where it left off: its
+        parameter row, and its Adam moments in the same layout."""
+        layout = self.model.layout
+        moments = {"exp_avg": [], "exp_avg_sq": []}
+        step = 0
+        for parameter in self.parameters:
+            state = self.optimizer.state.get(parameter, {})
+            if state:
+                step = int(state["step"])
+            for key, values in moments.items():
+                values.append(state[key] if state else torch.zeros_like(parameter))
         return {
-            "theta": self.model.theta.clone(),
-            "optimizer": self.optimizer.state_dict(),
-            "normalizer": self.normalizer.state(),
-            "rng": self.rng.bit_generator.state,
+            "architecture": self.model.architecture(),
+            "theta": layout.join(self.parameters)[m].clone(),
+            "optimizer": {
+                "step": step,
+                **{key: layout.join(values)[m].clone() for key, values in moments.items()},
+            },
+            "normalizer": self.normalizer.member_state(m),
+            "rng": self.rngs[m].bit_generator.state,
             "steps": self.steps,
             "updates": self.updates,
         }
 
-    def load_state(self, state: dict[str, Any]) -> None:
-        """Go on from `state()` (the environments start new episodes)."""
+    def _load_states(self, states: Sequence[dict[str, Any] | None]) -> None:
+        """Members go on from `member_state()` (the environments start new episodes). A group
+        shares its step count, so every member must come from the same update."""
+        if len(states) != self.members:
+            raise ValueError(f"{len(states)} states for {self.members} members")
+        if all(s is None for s in states):
+            return
+        counts = {(int(s["steps"]), int(s["updates"])) for s in states if s is not None}
+        if len(counts) != 1 or any(s is None for s in states):
+            raise ValueError("the members of a group must resume from the same update")
+        expected = self.model.architecture()
+        for state in states:
+            found = state.get("architecture")
+            if found is not None and _plain(found) != expected:
+                raise ValueError(
+                    f"the checkpoint's networks {_plain(found)} are not this config's {expected}"
+                )
+
+        def stacked(key: str, part: str | None = None) -> list[torch.Tensor]:
+            rows = torch.stack(
+                [torch.as_tensor(s[key] if part is None else s[key][part]) for s in states]
+            )
+            return self.model.layout.split(rows.float())
+
         with torch.no_grad():
-            self.model.theta.copy_(torch.as_tensor(state["theta"]))
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.normalizer.load({k: np.asarray(v) for k, v in state["normalizer"].items()})
-        self.rng.bit_generator.state = state["rng"]
-        self.steps = int(state["steps"])
-        self.updates = int(state["updates"])
+            for parameter, values in zip(self.parameters, stacked("theta"), strict=True):
+                parameter.copy_(values)
+        step = int(states[0]["optimizer"]["step"])
+        if step:
+            moments = zip(
+                stacked("optimizer", "exp_avg"), stacked("optimizer", "exp_avg_sq"), strict=True
+            )
+            for parameter, (exp_avg, exp_avg_sq) in zip(self.parameters, moments, strict=True):
+                if parameter.numel():
+                    self.optimizer.state[parameter] = {
+                        "step": torch.tensor(float(step)),
+                        "exp_avg": exp_avg,
+                        "exp_avg_sq": exp_avg_sq,
+                    }
+        for m, state in enumerate(states):
+            self.normalizer.load_member(
+                m, {k: np.asarray(v) for k, v in state["normalizer"].items()}
+            )
+            self.rngs[m].bit_generator.state = state["rng"]
+        (self.steps, self.updates) = counts.pop()
 
     def close(self) -> None:
         self.envs.close()
+
+
+def _plain(value: Any) -> Any:
+    """A checkpoint's recorded architecture as plain Python values (tensors become lists)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, torch.Tensor):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value

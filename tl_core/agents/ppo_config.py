@@ -6,6 +6,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+ENV_BACKENDS = ("auto", "envpool", "gymnasium")
+
 
 @dataclass(frozen=True)
 class PPOConfig:
@@ -27,6 +29,9 @@ class PPOConfig:
     hidden_sizes: tuple[int, ...] = (64, 64)
     normalize_observations: bool = True
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    # what steps the environments (`tl_core.vector_envs`): "auto" is EnvPool where it has the
+    # task, else Gymnasium; a run's stored config says which one ran
+    env_backend: str = "auto"
 
     def __post_init__(self) -> None:
         checks = [
@@ -71,6 +76,12 @@ class PPOConfig:
                 f"hidden_sizes must be positive, got {self.hidden_sizes}",
             ),
         ]
+        checks.append(
+            (
+                self.env_backend in ENV_BACKENDS,
+                f"env_backend must be one of {', '.join(ENV_BACKENDS)}, got {self.env_backend!r}",
+            )
+        )
         for ok, message in checks:
             if not ok:
                 raise ValueError(message)

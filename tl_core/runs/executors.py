@@ -2,7 +2,8 @@
 
 Both take tasks (`tl_core.runs.worker`) and hand every report to `on_message`, from a thread
 of their own. A worker that dies (killed, out of memory) fails the runs it held, with the
-reason, and the executor carries on with a fresh worker.
+reason, and the executor carries on with a fresh worker. `cancel(task_id)` stops a whole task;
+`cancel_run(task_id, run_id)` stops one run of a PPO seed group, whose other runs go on.
 """
 
 from __future__ import annotations
@@ -33,29 +34,53 @@ def worker_main(conn: Connection) -> None:
         os.nice(WORKER_NICENESS)
     from tl_core.runs.worker import execute_task
 
-    stopping = False
-    while not stopping:
+    controls = _Controls(conn)
+    while not controls.stopping:
         try:
             message = conn.recv()
         except (EOFError, KeyboardInterrupt):
             return
         if message is None:
             return
-        _, task = message
-
-        def should_stop(task_id=task["task_id"]) -> bool:
-            nonlocal stopping
-            while conn.poll():
-                control = conn.recv()
-                if control is None:
-                    stopping = True
-                    return True
-                if control == ("cancel", task_id):
-                    return True
-            return stopping
-
-        execute_task(task, conn.send, should_stop)
+        if message[0] != "task":  # a cancel that came after its task ended
+            continue
+        task = message[1]
+        controls.start(task["task_id"])
+        execute_task(task, conn.send, controls.should_stop, controls.runs_to_stop)
         conn.send({"type": "task_end", "task_id": task["task_id"]})
+
+
+class _Controls:
+    """The control messages a worker reads between updates: ("cancel", task_id),
+    ("cancel_run", task_id, run_id), and None to stop the worker."""
+
+    def __init__(self, conn: Connection) -> None:
+        self.conn = conn
+        self.stopping = False
+        self.task_id: str | None = None
+        self.cancelled = False
+        self.cancelled_runs: set[str] = set()
+
+    def start(self, task_id: str) -> None:
+        self.task_id, self.cancelled, self.cancelled_runs = task_id, False, set()
+
+    def _read(self) -> None:
+        while self.conn.poll():
+            control = self.conn.recv()
+            if control is None:
+                self.stopping = True
+            elif control == ("cancel", self.task_id):
+                self.cancelled = True
+            elif control[:2] == ("cancel_run", self.task_id):
+                self.cancelled_runs.add(control[2])
+
+    def should_stop(self) -> bool:
+        self._read()
+        return self.stopping or self.cancelled
+
+    def runs_to_stop(self) -> set[str]:
+        self._read()
+        return set(self.cancelled_runs)
 
 
 class _Worker:
@@ -90,6 +115,7 @@ class LocalExecutor:
             self._dispatch()
 
     def cancel(self, task_id: str) -> bool:
+        """Cancel a whole task: every run it still has."""
         with self._lock:
             for task in list(self._pending):
                 if task["task_id"] == task_id:
@@ -97,11 +123,41 @@ class LocalExecutor:
                     for run in task["runs"]:
                         self.on_message({"type": "cancelled", "run_id": run["run_id"]})
                     return True
-            for worker in self._workers:
-                if worker.task is not None and worker.task["task_id"] == task_id:
-                    worker.conn.send(("cancel", task_id))
-                    return True
+            worker = self._worker_of(task_id)
+            if worker is not None:
+                worker.conn.send(("cancel", task_id))
+                return True
         return False
+
+    def cancel_run(self, task_id: str, run_id: str) -> bool:
+        """Cancel one run of a PPO task; the task's other runs go on."""
+        with self._lock:
+            for i, task in enumerate(self._pending):
+                if task["task_id"] == task_id:
+                    return self._drop_pending_run(i, run_id)
+            worker = self._worker_of(task_id)
+            if worker is not None and run_id in worker.open_runs:
+                worker.conn.send(("cancel_run", task_id, run_id))
+                return True
+        return False
+
+    def _drop_pending_run(self, index: int, run_id: str) -> bool:
+        task = self._pending[index]
+        runs = [run for run in task["runs"] if run["run_id"] != run_id]
+        if len(runs) == len(task["runs"]):
+            return False
+        if runs:
+            self._pending[index] = {**task, "runs": runs}
+        else:
+            del self._pending[index]
+        self.on_message({"type": "cancelled", "run_id": run_id})
+        return True
+
+    def _worker_of(self, task_id: str) -> _Worker | None:
+        return next(
+            (w for w in self._workers if w.task is not None and w.task["task_id"] == task_id),
+            None,
+        )
 
     def worker_pids(self) -> list[int]:
         with self._lock:
@@ -184,17 +240,25 @@ class LocalExecutor:
         self._thread.join(timeout=2)
 
 
-def ray_task(task: dict[str, Any]):
-    """A Ray streaming task: the worker's reports, as they come."""
+def ray_task(task: dict[str, Any], cancels=None):
+    """A Ray streaming task: the worker's reports, as they come. `cancels` (a `RunCancels`
+    actor) names the runs of the task to stop on their own; it is asked between updates."""
     from tl_core.runs.worker import execute_task
 
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     reports: queue.Queue = queue.Queue()
     end = object()
 
+    def runs_to_stop() -> set[str]:
+        if cancels is None:
+            return set()
+        import ray
+
+        return ray.get(cancels.runs.remote(task["task_id"]))
+
     def run() -> None:
         try:
-            execute_task(task, reports.put, lambda: False)
+            execute_task(task, reports.put, lambda: False, runs_to_stop)
         finally:
             reports.put(end)
 
@@ -203,11 +267,33 @@ def ray_task(task: dict[str, Any]):
         yield report
 
 
+class RunCancels:
+    """A Ray actor, one per executor: the runs cancelled on their own, by task."""
+
+    def __init__(self) -> None:
+        self._runs: dict[str, set[str]] = {}
+
+    def cancel(self, task_id: str, run_id: str) -> None:
+        self._runs.setdefault(task_id, set()).add(run_id)
+
+    def runs(self, task_id: str) -> set[str]:
+        return self._runs.get(task_id, set())
+
+    def forget(self, task_id: str) -> None:
+        self._runs.pop(task_id, None)
+
+
 class RayExecutor:
     """Ray tasks (one CPU each), streaming their reports back while they train.
 
+    A task is what the manager makes of its runs: a PPO seed group of up to
+    `tl_core.runs.manager.DEFAULT_GROUP_SIZE` (10) runs unless `RunManager(group_size=...)`
+    says otherwise, trained in one process on its one CPU, or a tabular config's seeds.
+
     `address=None` starts a local Ray; `address="auto"` or "ray://host:10001" joins a
-    cluster, whose nodes need this package installed. Cancelling kills the task's worker.
+    cluster, whose nodes need this package installed. Cancelling a task kills its worker;
+    cancelling one run of a group (`cancel_run`) goes through a small actor that the task
+    asks between updates, and the group's other runs go on.
     """
 
     name = "ray"
@@ -234,13 +320,14 @@ class RayExecutor:
                 options["num_cpus"] = num_cpus or os.cpu_count()
             ray.init(**options)
         self._remote = ray.remote(num_cpus=1)(ray_task).options(num_returns="streaming")
+        self._cancels = ray.remote(num_cpus=0)(RunCancels).remote()
         self.on_message = on_message
         self._tasks: dict[str, Any] = {}
         self._cancelled: set[str] = set()
         self._lock = threading.Lock()
 
     def submit(self, task: dict[str, Any]) -> None:
-        generator = self._remote.remote(task)
+        generator = self._remote.remote(task, self._cancels)
         with self._lock:
             self._tasks[task["task_id"]] = generator
         threading.Thread(target=self._follow, args=(task, generator), daemon=True).start()
@@ -269,6 +356,8 @@ class RayExecutor:
         finally:
             with self._lock:
                 self._tasks.pop(task["task_id"], None)
+            with contextlib.suppress(Exception):  # Ray may be shutting down
+                self._cancels.forget.remote(task["task_id"])
 
     def cancel(self, task_id: str) -> bool:
         with self._lock:
@@ -277,6 +366,13 @@ class RayExecutor:
                 return False
             self._cancelled.add(task_id)
         self._ray.cancel(generator, force=True)
+        return True
+
+    def cancel_run(self, task_id: str, run_id: str) -> bool:
+        with self._lock:
+            if task_id not in self._tasks:
+                return False
+        self._cancels.cancel.remote(task_id, run_id)
         return True
 
     def shutdown(self) -> None:

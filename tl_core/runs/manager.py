@@ -7,10 +7,13 @@
     manager.latest_snapshot(submission.run_id)       # (step, arrays)
 
 Runs whose key is already queued, running or done are reused, not retrained (`force=True`
-retrains, keeping the old run). New tabular runs that differ only by seed share one task,
-trained vectorised. A run being trained by another process (a `tl train` beside a `tl
-serve`) is followed through the store. Events are dicts with `type` (started, progress,
-curve, snapshot, checkpoint, done, failed, cancelled), `run_id` and the report's fields.
+retrains, keeping the old run). New runs that differ only by seed share a task: tabular ones
+all in one, trained vectorised; PPO ones in seed groups of at most `group_size` runs (default
+`DEFAULT_GROUP_SIZE`), chunked in the order submitted and trained batched in one process.
+Each run keeps its own row, reusable by its key, and cancelling one run of a PPO group stops
+only that run. A run being trained by another process (a `tl train` beside a `tl serve`) is
+followed through the store. Events are dicts with `type` (started, progress, curve,
+snapshot, checkpoint, done, failed, cancelled), `run_id` and the report's fields.
 """
 
 from __future__ import annotations
@@ -31,6 +34,9 @@ from tl_core.runs.store import FINAL_STATUSES, RunStore, owner_is_alive, this_pr
 Callback = Callable[[dict[str, Any]], None]
 log = logging.getLogger(__name__)
 WATCH_INTERVAL = 0.5
+# PPO runs trained together in one process: ten seeds batched run several times faster per
+# run than ten processes, and a group's numbers are each run's alone (tl_core.agents.ppo)
+DEFAULT_GROUP_SIZE = 10
 
 
 @dataclass(frozen=True)
@@ -43,6 +49,14 @@ class RunManagerError(RuntimeError):
     pass
 
 
+def _checked_group_size(group_size: int | None) -> int:
+    if not group_size:
+        return DEFAULT_GROUP_SIZE
+    if group_size < 1:
+        raise RunManagerError(f"group_size must be at least 1, got {group_size}")
+    return group_size
+
+
 class RunManager:
     def __init__(
         self,
@@ -51,7 +65,9 @@ class RunManager:
         workers: int | None = None,
         ray_address: str | None = None,
         snapshot_retention: int = 10,
+        group_size: int | None = None,
     ) -> None:
+        self.group_size = _checked_group_size(group_size)
         self.store = store if isinstance(store, RunStore) else RunStore(store)
         self.owner = this_process()
         self.snapshot_retention = snapshot_retention
@@ -108,29 +124,33 @@ class RunManager:
             self._recorded.add(run_id)
 
     def _tasks_for(self, fresh: list[tuple[RunSpec, str]]) -> list[dict[str, Any]]:
-        groups: dict[tuple, list[tuple[RunSpec, str]]] = defaultdict(list)
-        tasks = []
+        """Runs that differ only by seed share tasks: a tabular config's all in one, a PPO
+        config's in groups of at most `group_size`, in the order they came."""
+        by_config: dict[tuple, list[tuple[RunSpec, str]]] = defaultdict(list)
         for spec, run_id in fresh:
-            if spec.kind == "tabular":  # seeds of one config train together, vectorised
-                groups[(spec.preset, spec.agent, str(sorted(spec.config.items())))].append(
-                    (spec, run_id)
-                )
-            else:
-                tasks.append(self._task(spec.kind, spec.config, [(spec, run_id)]))
-        for members in groups.values():
-            tasks.append(self._task("tabular", members[0][0].config, members))
+            config = str(sorted(spec.config.items()))
+            by_config[(spec.kind, spec.preset, spec.agent, config)].append((spec, run_id))
+        tasks = []
+        for (kind, *_), members in by_config.items():
+            size = len(members) if kind == "tabular" else self.group_size
+            for start in range(0, len(members), size):
+                chunk = members[start : start + size]
+                tasks.append(self._task(kind, chunk[0][0].config, chunk))
         return tasks
 
     def _task(self, kind: str, config: dict, members: list[tuple[RunSpec, str]]) -> dict:
-        task = {
+        return {
             "task_id": uuid.uuid4().hex[:12],
             "kind": kind,
             "config": config,
-            "runs": [{"run_id": run_id, "seed": spec.seed} for spec, run_id in members],
+            "runs": [self._task_run(kind, run_id, spec.seed) for spec, run_id in members],
         }
+
+    def _task_run(self, kind: str, run_id: str, seed: int) -> dict[str, Any]:
+        run: dict[str, Any] = {"run_id": run_id, "seed": seed}
         if kind == "ppo":
-            task["checkpoint_dir"] = str(self.store.checkpoint_dir(members[0][1]))
-        return task
+            run["checkpoint_dir"] = str(self.store.checkpoint_dir(run_id))
+        return run
 
     def _start(self, task: dict[str, Any]) -> None:
         with self._lock:
@@ -152,8 +172,7 @@ class RunManager:
             "task_id": uuid.uuid4().hex[:12],
             "kind": "ppo",
             "config": run["config"],
-            "runs": [{"run_id": run_id, "seed": run["seed"]}],
-            "checkpoint_dir": str(self.store.checkpoint_dir(run_id)),
+            "runs": [self._task_run("ppo", run_id, run["seed"])],
             "resume": {"checkpoint": run["checkpoint"], "curve": self._curve_until(run)},
         }
         self.store.requeue(run_id, self.owner)
@@ -167,6 +186,8 @@ class RunManager:
         return [p for p in self.store.curve(run["id"]) if p["step"] <= steps]
 
     def cancel(self, run_id: str) -> bool:
+        """Stop a queued or running run: alone if it is one of a PPO group still training
+        others, else with its whole task (a tabular task's seeds train as one)."""
         run = self._require(run_id)
         if run["status"] in FINAL_STATUSES:
             return False
@@ -174,6 +195,14 @@ class RunManager:
             task_id = self._task_of_run.get(run_id)
         if task_id is None:
             raise RunManagerError(f"run {run_id} belongs to another process; cancel it there")
+        return self._stop(run_id, task_id)
+
+    def _stop(self, run_id: str, task_id: str) -> bool:
+        with self._lock:
+            task = self._tasks.get(task_id)
+            others = [r for r, t in self._task_of_run.items() if t == task_id and r != run_id]
+        if task is not None and task["kind"] == "ppo" and others:
+            return self.executor.cancel_run(task_id, run_id)
         return self.executor.cancel(task_id)
 
     # -- following -------------------------------------------------------------------------------
@@ -207,13 +236,15 @@ class RunManager:
                 self._unwritable[run_id] = str(error)
                 task_id = self._task_of_run.get(run_id)
             if task_id is not None and kind not in FINAL_STATUSES:
-                # the worker would train on for nothing; cancel it off this thread
-                threading.Thread(target=self.executor.cancel, args=(task_id,), daemon=True).start()
+                # the worker would train it on for nothing; cancel it off this thread
+                threading.Thread(target=self._stop, args=(run_id, task_id), daemon=True).start()
             message = {"type": "failed", "run_id": run_id, "error": str(error)}
             kind = "failed"
         if kind in FINAL_STATUSES:
             with self._lock:
-                self._task_of_run.pop(run_id, None)
+                task_id = self._task_of_run.pop(run_id, None)
+                if task_id is not None and task_id not in self._task_of_run.values():
+                    self._tasks.pop(task_id, None)
                 self._finished.notify_all()
         self._notify(run_id, message)
 

@@ -17,7 +17,8 @@ import json
 from dataclasses import dataclass
 from typing import Any
 
-ALGORITHM_VERSIONS = {"tabular": "qlearning-1", "ppo": "ppo-1"}
+# ppo-2: seed groups (batched acting and updates, autograd and torch's Adam), EnvPool stepping
+ALGORITHM_VERSIONS = {"tabular": "qlearning-1", "ppo": "ppo-2"}
 
 
 @dataclass(frozen=True)
@@ -45,9 +46,14 @@ class RunSpec:
 
 
 def specs_for(preset_name: str, kind: str, config, agent, seeds) -> list[RunSpec]:
-    """One spec per seed, for an experiment dataclass and `AgentSwitches`."""
-    resolved = dataclasses.asdict(
-        dataclasses.replace(config, time_aware=agent.time_aware, peb=agent.peb)
-    )
+    """One spec per seed, for an experiment dataclass and `AgentSwitches`. A PPO config's
+    `env_backend` "auto" becomes the backend that will step it here (the numbers differ)."""
+    config = dataclasses.replace(config, time_aware=agent.time_aware, peb=agent.peb)
+    if kind == "ppo" and config.env_backend == "auto":
+        from tl_core.vector_envs import resolve_backend
+
+        backend = resolve_backend("auto", config.env_id, config.env_kwargs)
+        config = dataclasses.replace(config, env_backend=backend)
+    resolved = dataclasses.asdict(config)
     normalised = json.loads(json.dumps(resolved, default=list))  # tuples as lists, as stored
     return [RunSpec(preset_name, kind, agent.name, int(seed), normalised) for seed in seeds]

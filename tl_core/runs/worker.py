@@ -1,16 +1,19 @@
 """What a worker does with a task: train it, and report as it goes.
 
 A task is a plain dict (it crosses process and machine boundaries): its kind, its resolved
-config, and its runs (run id and seed). A tabular task trains all its seeds at once,
-vectorised, and reports each seed as its own run; a PPO task is one run. Reports are plain
-dicts passed to `emit`:
+config, and its runs (run id, seed and, for PPO, the run's checkpoint directory). A tabular
+task trains all its seeds at once, vectorised, and reports each seed as its own run; a PPO
+task trains its runs as one seed group (`tl_core.train_ppo.train_ppo_group`), each reported as
+its own run. Reports are plain dicts passed to `emit`:
 
     started, progress (step, total_steps), curve (a learning-curve point), snapshot (arrays
     for the views), checkpoint (a file to resume from), done (final metrics), failed (error),
     cancelled
 
-`should_stop()` is polled between updates; when it says so, the task ends with `cancelled`.
-The same function runs in a local worker process and in a Ray task.
+`should_stop()` is polled between updates; when it says so, the task's open runs end with
+`cancelled`. `runs_to_stop()` (PPO only) names the runs to stop on their own: those end with
+`cancelled` and the others go on. The same function runs in a local worker process and in a
+Ray task.
 """
 
 from __future__ import annotations
@@ -24,6 +27,8 @@ from typing import Any
 import numpy as np
 
 Emit = Callable[[dict[str, Any]], None]
+RunsToStop = Callable[[], set[str]]
+FINAL = ("done", "failed", "cancelled")
 
 
 class Cancelled(Exception):
@@ -40,23 +45,38 @@ def experiment_from_config(kind: str, config: dict[str, Any]):
     return PPOExperiment(**values)
 
 
-def execute_task(task: dict[str, Any], emit: Emit, should_stop: Callable[[], bool]) -> None:
+def execute_task(
+    task: dict[str, Any],
+    emit: Emit,
+    should_stop: Callable[[], bool],
+    runs_to_stop: RunsToStop | None = None,
+) -> None:
     runs = task["runs"]
+    ended: set[str] = set()
+
+    def report(message: dict[str, Any]) -> None:
+        if message["type"] in FINAL:
+            ended.add(message["run_id"])
+        emit(message)
+
+    def open_runs() -> list[str]:
+        return [run["run_id"] for run in runs if run["run_id"] not in ended]
+
     try:
         for run in runs:
-            emit({"type": "started", "run_id": run["run_id"], "pid": os.getpid()})
+            report({"type": "started", "run_id": run["run_id"], "pid": os.getpid()})
         if task["kind"] == "tabular":
-            _tabular(task, emit, should_stop)
+            _tabular(task, report, should_stop)
         else:
-            _ppo(task, emit, should_stop)
+            _ppo(task, report, should_stop, runs_to_stop or set)
     except Cancelled:
-        for run in runs:
-            emit({"type": "cancelled", "run_id": run["run_id"]})
-    except Exception as error:  # the run fails; the worker lives on for the next task
+        for run_id in open_runs():
+            report({"type": "cancelled", "run_id": run_id})
+    except Exception as error:  # the runs fail; the worker lives on for the next task
         text = f"{type(error).__name__}: {error}"
         detail = traceback.format_exc(limit=6)
-        for run in runs:
-            emit({"type": "failed", "run_id": run["run_id"], "error": text, "detail": detail})
+        for run_id in open_runs():
+            report({"type": "failed", "run_id": run_id, "error": text, "detail": detail})
 
 
 def _tabular(task: dict[str, Any], emit: Emit, should_stop: Callable[[], bool]) -> None:
@@ -112,78 +132,98 @@ def _tabular(task: dict[str, Any], emit: Emit, should_stop: Callable[[], bool]) 
         emit({"type": "done", "run_id": run["run_id"], "step": step, "metrics": result["metrics"]})
 
 
-def _ppo(task: dict[str, Any], emit: Emit, should_stop: Callable[[], bool]) -> None:
-    from tl_core.agents.ppo_config import CURVE_KEYS
-    from tl_core.checkpoints import load_checkpoint, save_checkpoint
-    from tl_core.train_ppo import train_ppo
+def _ppo(
+    task: dict[str, Any], emit: Emit, should_stop: Callable[[], bool], runs_to_stop: RunsToStop
+) -> None:
+    from tl_core.checkpoints import save_checkpoint
+    from tl_core.train_ppo import train_ppo_group
     from tl_core.train_tabular import AgentSwitches
 
     config = experiment_from_config("ppo", task["config"])
     agent = AgentSwitches(config.time_aware, config.peb)
-    (run,) = task["runs"]
-    run_id = run["run_id"]
-    directory = Path(task["checkpoint_dir"])
-    resume_state, curve = None, None
-    if task.get("resume"):
-        checkpoint = load_checkpoint(task["resume"]["checkpoint"])
-        resume_state = checkpoint["training_state"]
-        curve = {key: [p.get(key) for p in task["resume"]["curve"]] for key in CURVE_KEYS}
+    runs = task["runs"]
+    stopped: set[int] = set()
 
-    def on_progress(ppo, point):
+    def on_progress(ppo, m: int, point: dict[str, Any]) -> None:
+        run = runs[m]
+        policy = ppo.policy(m)
+        _emit_point(emit, run["run_id"], point)
         step = point["step"]
-        emit(
-            {
-                "type": "curve",
-                "run_id": run_id,
-                "step": step,
-                "point": {key: point[key] for key in CURVE_KEYS},
-            }
-        )
-        emit({"type": "snapshot", "run_id": run_id, "step": step, "arrays": ppo.policy().arrays()})
+        emit({"type": "snapshot", "run_id": run["run_id"], "step": step, "arrays": policy.arrays()})
         path = save_checkpoint(
-            directory / f"step{step}.pt",
+            Path(run["checkpoint_dir"]) / f"step{step}.pt",
             config=task["config"],
             agent=agent.name,
             seed=run["seed"],
-            policy=ppo.policy(),
-            training_state=ppo.state(),
+            policy=policy,
+            training_state=ppo.member_state(m),
             metrics={},
         )
-        emit({"type": "checkpoint", "run_id": run_id, "step": step, "path": str(path)})
+        emit({"type": "checkpoint", "run_id": run["run_id"], "step": step, "path": str(path)})
 
-    def on_update(ppo):
+    def on_update(ppo) -> None:
         if should_stop():
             raise Cancelled
-        emit({"type": "progress", "run_id": run_id, "step": ppo.steps, "total_steps": config.steps})
+        for m, run in enumerate(runs):
+            if m not in stopped:
+                emit(
+                    {
+                        "type": "progress",
+                        "run_id": run["run_id"],
+                        "step": ppo.steps,
+                        "total_steps": config.steps,
+                    }
+                )
 
-    result = train_ppo(
-        config,
-        agent,
-        run["seed"],
-        checkpoint_path=directory / "final.pt",
-        on_progress=on_progress,
-        on_update=on_update,
-        resume_state=resume_state,
-        curve=curve,
+    def members_to_stop() -> set[int]:
+        asked = runs_to_stop()
+        newly = {m for m, run in enumerate(runs) if run["run_id"] in asked} - stopped
+        for m in sorted(newly):
+            emit({"type": "cancelled", "run_id": runs[m]["run_id"]})
+        stopped.update(newly)
+        return newly
+
+    members = [_member(task, run) for run in runs]
+    results = train_ppo_group(config, agent, members, on_progress, on_update, members_to_stop)
+    for run, result in zip(runs, results, strict=True):
+        if result is not None:  # None: stopped on its own, and already reported cancelled
+            _emit_result(emit, run["run_id"], result)
+
+
+def _member(task: dict[str, Any], run: dict[str, Any]):
+    """A run as a member of the group; a resumed run goes on from its checkpoint and curve."""
+    from tl_core.agents.ppo_config import CURVE_KEYS
+    from tl_core.checkpoints import load_checkpoint
+    from tl_core.train_ppo import Member
+
+    final_path = Path(run["checkpoint_dir"]) / "final.pt"
+    resume = task.get("resume")
+    if not resume:
+        return Member(run["seed"], final_path)
+    checkpoint = load_checkpoint(resume["checkpoint"])
+    curve = {key: [p.get(key) for p in resume["curve"]] for key in CURVE_KEYS}
+    return Member(run["seed"], final_path, checkpoint["training_state"], curve)
+
+
+def _emit_point(emit: Emit, run_id: str, point: dict[str, Any]) -> None:
+    from tl_core.agents.ppo_config import CURVE_KEYS
+
+    emit(
+        {
+            "type": "curve",
+            "run_id": run_id,
+            "step": point["step"],
+            "point": {key: point[key] for key in CURVE_KEYS},
+        }
     )
+
+
+def _emit_result(emit: Emit, run_id: str, result: dict[str, Any]) -> None:
     metrics = result["metrics"]
-    emit(
-        {
-            "type": "snapshot",
-            "run_id": run_id,
-            "step": metrics["steps"],
-            "arrays": result["policy"].arrays(),
-        }
-    )
-    emit(
-        {
-            "type": "checkpoint",
-            "run_id": run_id,
-            "step": metrics["steps"],
-            "path": result["checkpoint"],
-        }
-    )
-    emit({"type": "done", "run_id": run_id, "step": metrics["steps"], "metrics": _plain(metrics)})
+    step = metrics["steps"]
+    emit({"type": "snapshot", "run_id": run_id, "step": step, "arrays": result["policy"].arrays()})
+    emit({"type": "checkpoint", "run_id": run_id, "step": step, "path": result["checkpoint"]})
+    emit({"type": "done", "run_id": run_id, "step": step, "metrics": _plain(metrics)})
 
 
 def _plain(value: Any) -> Any:
