@@ -105,3 +105,36 @@ def test_the_precomputed_curves_have_both_agents(name):
         steps = [point["step"] for point in run["curve"]]
         assert steps == sorted(steps) and steps[-1] >= 1_000_000
         assert run["metrics"]["eval_time_limit"] == 1000
+
+
+def test_every_manifest_entry_resolves_to_a_run_a_view_asks_for(tmp_path):
+    """The views ask for (preset, agent, seed 0) with the preset's settings: the manifest's
+    keys are those runs' keys under today's code, and importing makes each one a done run."""
+    from app.views import VIEWS, load_view
+
+    from app.views.queue_of_cars import LEARNERS  # its menu picks the tabular or PPO learner
+
+    view_presets = {getattr(load_view(view_id), "preset", None) for view_id in VIEWS}
+    view_presets |= set(LEARNERS.values())
+    store = RunStore(tmp_path / "runs.sqlite")
+    static.import_into(store)
+    by_name = {a.name: a for a in static.ARTIFACTS}
+    for entry in static.load_manifest()["artifacts"]:
+        if entry["kind"] == "curves":
+            specs = {
+                (s.agent, s.seed): s.key
+                for s in static._curve_specs(
+                    next(c for c in static.CURVE_SETS if c.name == entry["name"])
+                )
+            }
+            curves = json.loads((static.STATIC_DIR / entry["path"]).read_text())
+            assert all(specs[(r["agent"], r["seed"])] == r["run_key"] for r in curves["runs"])
+            continue
+        artifact = by_name[entry["name"]]
+        assert artifact.preset in view_presets
+        spec = static.artifact_spec(artifact)
+        assert entry["run_key"] == spec.key, entry["name"]
+        run = store.find_reusable(spec.key)
+        assert run is not None and run["status"] == "done"
+        assert store.latest_snapshot(run["id"]) is not None  # what the view plays
+    store.close()
