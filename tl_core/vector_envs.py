@@ -119,7 +119,9 @@ class GroupEnvs:
                 batch_size=self.size,
                 env_seed=self.env_seeds,
                 num_threads=1,
-                max_episode_steps=time_limit,
+                # the limit is applied here, not by EnvPool: at its own limit EnvPool reports
+                # a truncation even where the task terminated in that same step
+                max_episode_steps=min(time_limit + 1, 2**31 - 1),
             )
             self._envs: list[gym.Env] = []
         else:
@@ -140,7 +142,8 @@ class GroupEnvs:
         self._elapsed[:] = 0
         if self.backend == "envpool":
             observations, info = self._pool.reset()
-            observations = _in_row_order(observations, info, np.arange(self.size))
+            order = _row_order(info, self.size)
+            observations = observations if order is None else observations[order]
         else:
             pairs = zip(self._envs, self.env_seeds, strict=True)
             observations = np.stack([env.reset(seed=seed)[0] for env, seed in pairs])
@@ -150,11 +153,14 @@ class GroupEnvs:
         if self._low is not None:
             actions = np.clip(actions, self._low, self._high)
         if self.backend == "envpool":
-            outputs = self._pool.step(np.asarray(actions, dtype=np.float64))
-            rows = np.arange(self.size)
-            observations, rewards, terminated, truncated = (
-                _in_row_order(output, outputs[4], rows) for output in outputs[:4]
+            observations, rewards, terminated, _, info = self._pool.step(
+                np.asarray(actions, dtype=np.float64)
             )
+            order = _row_order(info, self.size)
+            if order is not None:
+                observations, rewards, terminated = (
+                    np.asarray(x)[order] for x in (observations, rewards, terminated)
+                )
         else:
             pairs = zip(self._envs, self._env_actions(actions), strict=True)
             results = [env.step(a) for env, a in pairs]
@@ -165,6 +171,8 @@ class GroupEnvs:
         self._elapsed += 1
         observations = self._with_time(observations)
         terminated = np.asarray(terminated, dtype=bool)
+        if self.backend == "envpool":
+            truncated = self._elapsed >= self.time_limit
         truncated = np.asarray(truncated, dtype=bool) & ~terminated
         ended = np.flatnonzero(terminated | truncated)
         finals = {}
@@ -183,7 +191,8 @@ class GroupEnvs:
     def _reset_rows(self, rows: np.ndarray) -> np.ndarray:
         if self.backend == "envpool":
             observations, info = self._pool.reset(np.asarray(rows, dtype=np.int32))
-            return _in_row_order(observations, info, rows)
+            order = _row_order(info, len(rows), rows)
+            return observations if order is None else observations[order]
         return np.stack([self._envs[row].reset()[0] for row in rows])
 
     def close(self) -> None:
@@ -193,10 +202,12 @@ class GroupEnvs:
             env.close()
 
 
-def _in_row_order(values: np.ndarray, info: dict, rows: np.ndarray) -> np.ndarray:
-    """EnvPool's outputs rearranged to follow `rows` (it labels each with its env id)."""
+def _row_order(info: dict, count: int, rows: np.ndarray | None = None) -> np.ndarray | None:
+    """Where each of `rows` (default: all) is in EnvPool's outputs, which it labels with env
+    ids; None when they already come in that order."""
     ids = np.asarray(info["env_id"])
-    if np.array_equal(ids, rows):
-        return np.asarray(values)
+    wanted = np.arange(count) if rows is None else np.asarray(rows)
+    if np.array_equal(ids, wanted):
+        return None
     position = {int(env): index for index, env in enumerate(ids)}
-    return np.asarray(values)[[position[int(row)] for row in rows]]
+    return np.array([position[int(row)] for row in wanted])
