@@ -245,13 +245,14 @@ def collect_ppo(manager, preset, config, agent, run_ids) -> dict[str, Any]:
 
 
 def cmd_train(args: argparse.Namespace, emit) -> int:
+    group_size = group_size_of(args)
     preset = train_preset(args)
     agent = AgentSwitches.parse(args.agent)
     config, sweep = resolve(preset, assignments_of(args))
     seeds = choose_seeds(preset.seeds, args.seeds, args.seed_list)
     check_runnable(preset, config, len(seeds))
     values = [None] if sweep is None else list(sweep[1])
-    manager = open_manager(args, task_count(preset, len(values), len(seeds), group_size_of(args)))
+    manager = open_manager(args, task_count(preset, len(values), len(seeds), group_size))
     try:
         if sweep is None:
             result = run_and_collect(manager, preset, config, agent, seeds, args.force)
@@ -293,6 +294,7 @@ def cmd_sweep(args: argparse.Namespace, emit) -> int:
     from tl_core.runs import specs_for
     from tl_core.runs.progress import ProgressDisplay
 
+    group_size = group_size_of(args)
     preset = get_preset(args.preset)
     agents = [AgentSwitches.parse(name) for name in args.agents.split(",") if name.strip()]
     if not agents:
@@ -311,8 +313,9 @@ def cmd_sweep(args: argparse.Namespace, emit) -> int:
         for agent in agents
         for spec in specs_for(preset.name, preset.kind, c, agent, seeds)
     ]
-    tasks = task_count(preset, len(configs) * len(agents), len(seeds), group_size_of(args))
-    manager = open_manager(args, tasks)
+    manager = open_manager(
+        args, task_count(preset, len(configs) * len(agents), len(seeds), group_size)
+    )
     try:
         submissions = manager.submit(specs, force=args.force)
         labels = {

@@ -71,7 +71,10 @@ class GroupNormalizer:
         """The parallel-variance update with a batch of (members, n, obs)."""
         batch = np.asarray(batch, dtype=np.float64)
         n = batch.shape[1]
-        batch_mean, batch_var = batch.mean(1), batch.var(1)
+        if n == 1:  # one env per member: the same numbers without the reductions
+            batch_mean, batch_var = batch[:, 0], 0.0
+        else:
+            batch_mean, batch_var = batch.mean(1), batch.var(1)
         count = self.count[:, None]
         delta = batch_mean - self.mean
         total = count + n

@@ -125,32 +125,38 @@ class GroupActor:
         self.log_std = log_std
         self.action = action
         self.normalizers = normalizers
-        self._low = np.asarray(action.low)
-        self._high = np.asarray(action.high)
+        self._std = np.exp(log_std)[:, None, :] if not action.discrete else None
 
     def value(self, obs: np.ndarray) -> np.ndarray:
+        """V of (members, batch, obs) normalised observations, each member's own."""
         return numpy_mlp(self.value_weights, obs)[..., 0]
 
-    def sample(self, obs: np.ndarray, rngs: list[np.random.Generator]):
-        """(action, log-probability, value), each (members, envs, ...)."""
-        out = numpy_mlp(self.policy_weights, obs)
-        value = self.value(obs)
+    def draws(self, rngs: list[np.random.Generator], steps: int, envs: int) -> np.ndarray:
+        """Each member's random numbers for a rollout, drawn at once from its own generator
+        (the same stream as drawing step by step): Gaussian noise for Box actions, uniforms
+        for Discrete ones; (steps, members, envs, action size or 1)."""
         if self.action.discrete:
-            log_probs = log_softmax(out)
-            cumulative = np.cumsum(np.exp(log_probs), axis=-1)
-            u = np.stack([rng.random((out.shape[1], 1)) for rng in rngs])
-            action = np.minimum((cumulative < u).sum(-1), self.action.size - 1)
-            return action, np.take_along_axis(log_probs, action[..., None], -1)[..., 0], value
-        noise = np.stack([rng.standard_normal(out.shape[1:]) for rng in rngs])
-        log_std = self.log_std[:, None, :]
-        action = out + np.exp(log_std) * noise
-        return action, gaussian_log_prob(action, out, log_std), value
+            return np.stack([rng.random((steps, envs, 1)) for rng in rngs], axis=1)
+        shape = (steps, envs, self.action.size)
+        return np.stack([rng.standard_normal(shape) for rng in rngs], axis=1)
 
-    def to_env(self, action: np.ndarray) -> np.ndarray:
-        """Sampled actions as the environments take them (clipped to a Box's bounds)."""
+    def act(self, obs: np.ndarray, draws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled actions for (members, envs, obs) with this step's draws, and the network's
+        outputs (logits, or the Gaussian means)."""
+        out = numpy_mlp(self.policy_weights, obs)
         if self.action.discrete:
-            return action
-        return np.clip(action, self._low, self._high)
+            cumulative = np.cumsum(np.exp(log_softmax(out)), axis=-1)
+            return np.minimum((cumulative < draws).sum(-1), self.action.size - 1), out
+        return out + self._std * draws, out
+
+    def log_probs(self, actions: np.ndarray, outputs: np.ndarray, draws: np.ndarray):
+        """log pi(a|s) of a whole rollout's actions, (steps, members, envs): for a Gaussian,
+        from the noise that made each action (z = noise exactly)."""
+        if self.action.discrete:
+            log_p = log_softmax(outputs)
+            return np.take_along_axis(log_p, actions[..., None], -1)[..., 0]
+        log_std = self.log_std[:, None, :]
+        return (-0.5 * draws * draws - log_std - 0.5 * LOG_2PI).sum(-1)
 
     def member(self, m: int) -> NumpyActorCritic:
         return NumpyActorCritic(
@@ -186,25 +192,6 @@ class NumpyActorCritic:
 
     def value(self, obs: np.ndarray) -> np.ndarray:
         return numpy_mlp(self.value_weights, obs)[..., 0]
-
-    def sample(self, obs: np.ndarray, rng: np.random.Generator):
-        """(action, log-probability, value) for a batch of normalised observations."""
-        out = self.policy_output(obs)
-        value = self.value(obs)
-        if self.action.discrete:
-            log_probs = log_softmax(out)
-            cumulative = np.cumsum(np.exp(log_probs), axis=-1)
-            u = rng.random((*out.shape[:-1], 1))
-            action = np.minimum((cumulative < u).sum(-1), self.action.size - 1)
-            return action, np.take_along_axis(log_probs, action[..., None], -1)[..., 0], value
-        action = out + np.exp(self.log_std) * rng.standard_normal(out.shape)
-        return action, gaussian_log_prob(action, out, self.log_std), value
-
-    def to_env(self, action: np.ndarray) -> np.ndarray:
-        """A sampled action as the environment takes it (clipped to a Box's bounds)."""
-        if self.action.discrete:
-            return action
-        return np.clip(action, self._low, self._high).astype(np.float32)
 
     # -- on raw observations (evaluation, live scenes) ----------------------------------------
 

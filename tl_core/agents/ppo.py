@@ -125,16 +125,18 @@ class PPO:
         action_shape = () if self.action.discrete else (self.action.size,)
         action_type = np.int64 if self.action.discrete else np.float64
         actions = np.zeros((steps, g, n, *action_shape), action_type)
-        log_probs, values, rewards = (np.zeros((steps, g, n)) for _ in range(3))
+        outputs = np.zeros((steps, g, n, self.action.size))
+        rewards = np.zeros((steps, g, n))
         terminated = np.zeros((steps, g, n), dtype=bool)
         truncated = np.zeros((steps, g, n), dtype=bool)
         final_values = {}  # (t, member, env) -> V(final observation) of a truncation (PEB)
+        draws = actor.draws(self.rngs, steps, n)
 
         for t in range(steps):
             self.normalizer.update(self.obs)
             observations[t] = self.normalizer(self.obs)
-            actions[t], log_probs[t], values[t] = actor.sample(observations[t], self.rngs)
-            result = self.envs.step(actor.to_env(actions[t]).reshape(g * n, *action_shape))
+            actions[t], outputs[t] = actor.act(observations[t], draws[t])
+            result = self.envs.step(actions[t].reshape(g * n, *action_shape))
             self.obs = result.observations.reshape(g, n, obs_size)
             rewards[t] = result.rewards.reshape(g, n)
             terminated[t] = result.terminated.reshape(g, n)
@@ -146,12 +148,15 @@ class PPO:
                     if truncated[t, m, env]:
                         final_values[t, m, env] = self._member_value(actor, m, final)
 
-        next_values = np.empty_like(values)
-        next_values[:-1] = values[1:]  # the next state, when the episode goes on
-        next_values[-1] = actor.value(self.normalizer(self.obs))
+        # values in one batched pass per member, the state after the last step included
+        seen = np.concatenate([observations, self.normalizer(self.obs)[None]])
+        by_member = np.moveaxis(seen, 1, 0).reshape(g, (steps + 1) * n, obs_size)
+        all_values = np.moveaxis(actor.value(by_member).reshape(g, steps + 1, n), 0, 1)
+        values, next_values = all_values[:-1].copy(), all_values[1:].copy()
         for (t, m, env), value in final_values.items():
             next_values[t, m, env] = value
         self.steps += steps * n
+        log_probs = actor.log_probs(actions, outputs, draws)
         return Rollout(
             observations, actions, log_probs, values, rewards, terminated, truncated, next_values
         )
