@@ -372,7 +372,7 @@ def test_sweep_on_ray_gives_the_local_executors_numbers(tmp_path):
         "--agents",
         "peb",
         "--seeds",
-        "0",
+        "0,1000",
         "--steps",
         "2048",
         "--set",
@@ -398,7 +398,10 @@ def test_sweep_on_ray_gives_the_local_executors_numbers(tmp_path):
         return sorted((r["agent"], r["seed"], r["metrics"]["return"]) for r in rows)
 
     assert numbers(results["local"]) == numbers(results["ray"])
-    assert len(results["ray"]) == 5
+    assert len(results["ray"]) == 6
+    for rows in results.values():  # the two PPO seeds trained as one group on each executor
+        ppo_rows = [r for r in rows if r["preset"] == "inverted-pendulum"]
+        assert [r["metrics"]["group_size"] for r in ppo_rows] == [2, 2]
 
 
 @pytest.mark.parametrize(

@@ -86,7 +86,7 @@ class PPO:
         self.parameters = [p.requires_grad_() for p in self.model.layout.split(rows)]
         self._trained = [p for p in self.parameters if p.numel()]
         self.optimizer = torch.optim.Adam(
-            self._trained, lr=config.learning_rate, eps=ADAM_EPS, foreach=True
+            self._trained, lr=config.learning_rate, eps=ADAM_EPS, fused=True
         )
         self.normalizer = GroupNormalizer(
             members, obs_size, skip_last=config.time_aware, enabled=config.normalize_observations
