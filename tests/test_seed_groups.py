@@ -75,3 +75,39 @@ def test_members_differ_from_each_other():
     ppo.train_iteration()
     assert not torch.equal(ppo.member_state(0)["theta"], ppo.member_state(1)["theta"])
     ppo.close()
+
+
+def test_a_member_that_diverges_fails_alone_and_the_others_are_untouched():
+    from tl_core.presets import PPOExperiment
+    from tl_core.train_ppo import Member, train_ppo_group
+    from tl_core.train_tabular import AgentSwitches
+
+    experiment = PPOExperiment(
+        env_id="InvertedPendulum-v5",
+        time_limit=1000,
+        rollout_steps=512,
+        steps=1536,
+        eval_every=1536,
+        eval_episodes=1,
+        curve_eval_episodes=1,
+    )
+
+    def poison_seed_1000(ppo) -> None:
+        if ppo.updates == 1 and SEED in ppo.seeds:
+            with torch.no_grad():
+                ppo.parameters[0][ppo.seeds.index(SEED)] = float("nan")
+
+    failures = []
+    mixed = train_ppo_group(
+        experiment,
+        AgentSwitches(),
+        [Member(0), Member(SEED), Member(2000)],
+        on_update=poison_seed_1000,
+        on_member_failed=lambda m, error: failures.append((m, error)),
+    )
+    clean = train_ppo_group(experiment, AgentSwitches(), [Member(0), Member(2000)])
+    assert [m for m, _ in failures] == [1] and "non-finite" in failures[0][1]
+    assert mixed[1] is None
+    for ours, theirs in zip([mixed[0], mixed[2]], clean, strict=True):
+        assert ours["curve"]["return"] == theirs["curve"]["return"]
+        assert ours["metrics"]["return"] == theirs["metrics"]["return"]

@@ -5,7 +5,8 @@ evaluations, checkpoints and final metrics.
 numbers are what it would get alone. A member can be stopped on its own (`members_to_stop`,
 polled after every update): it is then no longer evaluated, saved or reported, while the
 others go on. Its share of the batch keeps being computed until the group ends, since taking
-it out would change nothing but the speed.
+it out would change nothing but the speed. A member whose parameters stop being finite fails
+on its own the same way (`on_member_failed(m, error)`).
 """
 
 from __future__ import annotations
@@ -45,10 +46,11 @@ def train_ppo_group(
     on_progress: Progress | None = None,
     on_update: Callable[[Any], None] | None = None,
     members_to_stop: Callable[[], set[int]] | None = None,
+    on_member_failed: Callable[[int, str], None] | None = None,
 ) -> list[dict[str, Any] | None]:
     """Train every member to `experiment.steps`; one result per member (None for a member
-    that was stopped). `on_update(ppo)` runs after every update and may raise to stop the
-    whole group."""
+    that was stopped or failed). `on_update(ppo)` runs after every update and may raise to
+    stop the whole group."""
     import torch
 
     from tl_core.agents.ppo import PPO
@@ -68,6 +70,10 @@ def train_ppo_group(
                 on_update(ppo)
             if members_to_stop is not None:
                 active -= members_to_stop()
+            for m in sorted(ppo.diverged_members() & active):
+                active.discard(m)
+                if on_member_failed is not None:
+                    on_member_failed(m, f"diverged at step {ppo.steps}: non-finite parameters")
             if ppo.steps >= next_point or ppo.steps >= experiment.steps:
                 next_point += experiment.eval_every
                 actor = ppo.actor()

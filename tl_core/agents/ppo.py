@@ -300,6 +300,13 @@ class PPO:
             report = torch.stack([policy_loss, value_loss, entropy_mean, clip_fraction])
         return report, per_member.sum()
 
+    def diverged_members(self) -> set[int]:
+        """Members whose parameters are no longer finite (a member's NaN stays its own)."""
+        finite = functools.reduce(
+            torch.logical_and, [torch.isfinite(p.detach()).all(1) for p in self.parameters]
+        )
+        return {int(m) for m in torch.nonzero(~finite).flatten()}
+
     def train_iteration(self) -> list[dict[str, float]]:
         return self.update(self.collect_rollout())
 

@@ -183,8 +183,14 @@ def _ppo(
         stopped.update(newly)
         return newly
 
+    def on_member_failed(m: int, error: str) -> None:
+        stopped.add(m)
+        emit({"type": "failed", "run_id": runs[m]["run_id"], "error": error})
+
     members = [_member(task, run) for run in runs]
-    results = train_ppo_group(config, agent, members, on_progress, on_update, members_to_stop)
+    results = train_ppo_group(
+        config, agent, members, on_progress, on_update, members_to_stop, on_member_failed
+    )
     for run, result in zip(runs, results, strict=True):
         if result is not None:  # None: stopped on its own, and already reported cancelled
             _emit_result(emit, run["run_id"], result)
