@@ -111,7 +111,6 @@ def test_every_manifest_entry_resolves_to_a_run_a_view_asks_for(tmp_path):
     """The views ask for (preset, agent, seed 0) with the preset's settings: the manifest's
     keys are those runs' keys under today's code, and importing makes each one a done run."""
     from app.views import VIEWS, load_view
-
     from app.views.queue_of_cars import LEARNERS  # its menu picks the tabular or PPO learner
 
     view_presets = {getattr(load_view(view_id), "preset", None) for view_id in VIEWS}

@@ -3,8 +3,7 @@
 `make_env` applies, in order: Gymnasium's `TimeLimit` (through `max_episode_steps`), a one-hot
 encoding for Discrete observations, and for a time-aware agent the remaining-time feature
 (`tl_core.time_limits.RemainingTimeObservation`, outside the `TimeLimit` it describes).
-`make_vector_env` puts several in a Gymnasium `SyncVectorEnv` that resets an episode in the
-step that ends it and hands its final observation over in `info["final_obs"]`.
+A seed group's environments are stepped together by `tl_core.vector_envs.GroupEnvs`.
 """
 
 from __future__ import annotations
@@ -14,7 +13,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from tl_core.time_limits import RemainingTimeObservation
 
@@ -66,18 +64,3 @@ def make_env(
     if time_aware:
         env = RemainingTimeObservation(env, time_limit)
     return env
-
-
-def make_vector_env(
-    env_id: str,
-    n_envs: int,
-    time_limit: int,
-    time_aware: bool,
-    env_kwargs: Mapping[str, Any] | None = None,
-) -> SyncVectorEnv:
-    make_env(env_id, time_limit, time_aware, env_kwargs).close()  # fail here, with a clear error
-
-    def factory():
-        return make_env(env_id, time_limit, time_aware, env_kwargs)
-
-    return SyncVectorEnv([factory] * n_envs, autoreset_mode=AutoresetMode.SAME_STEP)
