@@ -1,7 +1,9 @@
 """Benchmark: PPO throughput on Hopper-v5, from the bare physics up to seed groups, in one run.
 
 Every measurement runs in its own spawned process (so each peak RSS, `ru_maxrss`, is its own)
-with one torch thread (`torch.set_num_threads(1)`, OMP_NUM_THREADS=1). Rates are environment
+with one torch thread (`torch.set_num_threads(1)`, OMP_NUM_THREADS=1), kept to one core as
+the local executor keeps its workers (`tl_core.runs.executors.pin_to_core`; the two processes
+of (e) to two cores). Rates are environment
 steps per second, in total over a group's members. Rows:
 
 - (a) physics only: `mujoco.mj_step(model, data, 4)` on Gymnasium's `hopper.xml`, random
@@ -284,6 +286,9 @@ def mean_or_none(values: Sequence[float]) -> float | None:
 
 
 def _child(index: int, task: Task, kwargs: dict[str, Any], out: Any) -> None:
+    from tl_core.runs.executors import pin_to_core
+
+    pin_to_core(index)  # on its own core, as the local executor's workers run
     try:
         result = task(**kwargs)
     except Exception:

@@ -23,15 +23,31 @@ WORKER_NICENESS = 10
 FINAL = ("done", "failed", "cancelled")
 
 
-def worker_main(conn: Connection) -> None:
+def pin_to_core(core: int | None) -> None:
+    """Keep this process, and the threads it starts from now on, on one CPU core.
+
+    A seed group's process hands every environment step to EnvPool's worker thread and waits
+    for it: on one core that hand-over costs a thread switch, across cores a wake-up of the
+    other core, which made a group of 10 about a quarter slower on this project's machine.
+    """
+    if core is None or not hasattr(os, "sched_setaffinity"):
+        return
+    allowed = sorted(os.sched_getaffinity(0))
+    with contextlib.suppress(OSError):
+        os.sched_setaffinity(0, {allowed[core % len(allowed)]})
+
+
+def worker_main(conn: Connection, core: int | None = None) -> None:
     """A local worker process: one task at a time, reports over its pipe.
 
     Workers run at a lower priority (nice +10): training takes what CPU is left after the
-    process that serves browsers, so a dashboard stays smooth while it trains.
+    process that serves browsers, so a dashboard stays smooth while it trains. Each worker
+    keeps to its own core (`pin_to_core`).
     """
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     with contextlib.suppress(OSError):
         os.nice(WORKER_NICENESS)
+    pin_to_core(core)
     from tl_core.runs.worker import execute_task
 
     controls = _Controls(conn)
@@ -84,9 +100,10 @@ class _Controls:
 
 
 class _Worker:
-    def __init__(self, context) -> None:
+    def __init__(self, context, core: int) -> None:
+        self.core = core
         self.conn, child = context.Pipe()
-        self.process = context.Process(target=worker_main, args=(child,), daemon=True)
+        self.process = context.Process(target=worker_main, args=(child, core), daemon=True)
         self.process.start()
         child.close()
         self.task: dict[str, Any] | None = None
@@ -169,7 +186,9 @@ class LocalExecutor:
             if idle is None:
                 if len(self._workers) >= self.max_workers:
                     return
-                idle = _Worker(self._context)
+                taken = {w.core for w in self._workers}
+                core = next(c for c in range(len(self._workers) + 1) if c not in taken)
+                idle = _Worker(self._context, core)
                 self._workers.append(idle)
             task = self._pending.popleft()
             idle.task = task
