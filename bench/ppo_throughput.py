@@ -18,8 +18,6 @@ steps per second, in total over a group's members. Rows:
 - (c) our PPO, `PPO(PPOConfig("Hopper-v5", time_limit=1000, peb=True), seeds)` for each
   group size G (seeds 0, 1000, ...), the paper's hyperparameters; rollout and update timed
   apart. PEB bootstraps at truncations, as SB3 does, so both compute the same targets.
-- (c') the same at the largest group size with autograd's backward pass instead of the
-  written-out one (`PPO(..., gradients="autograd")`), torch's fused Adam in both.
 - (d) Stable-Baselines3's PPO, identical hyperparameters: n_steps 2048, batch 64, 10 epochs,
   lr 3e-4, gamma 0.99, GAE 0.95, clip 0.2, no entropy bonus, vf 0.5, max_grad_norm 0.5,
   separate 64-64 tanh policy and value networks, orthogonal init,
@@ -31,8 +29,7 @@ steps per second, in total over a group's members. Rows:
   ratio to one process alone (c).
 
 Targets, printed beside the ratios (a benchmark prints, it never fails): the largest group
->= 0.6x (a); >= 8x SB3; its peak RSS <= 2x SB3's; two processes >= 1.7x one; the written-out
-gradients >= 1.1x autograd's (else autograd would do). G=1 is printed
+>= 0.6x (a); >= 8x SB3; its peak RSS <= 2x SB3's; two processes >= 1.7x one. G=1 is printed
 on its own, compared with nothing. `--repeats R` gives the median of R rounds (each round runs
 every row once, in the order above). The random-action rows run `--random-steps` env steps.
 
@@ -158,20 +155,15 @@ def group_envs_loop(steps: int, seed: int, members: int) -> Result:
     return {**rate(calls * members, seconds), "backend": envs.backend}
 
 
-def ours_ppo(
-    steps: int, seed: int, members: int, barrier: Any = None, gradients: str = "written"
-) -> Result:
-    """(c) our PPO on a seed group, `steps` env steps per member; (e) passes a barrier;
-    (c') takes its gradients from autograd instead of the written-out backward pass."""
+def ours_ppo(steps: int, seed: int, members: int, barrier: Any = None) -> Result:
+    """(c) our PPO on a seed group, `steps` env steps per member; (e) passes a barrier."""
     import torch
 
     torch.set_num_threads(1)
     from tl_core.agents.ppo import PPO, PPOConfig
 
     agent = PPO(
-        PPOConfig(env_id=ENV_ID, time_limit=TIME_LIMIT, peb=True),
-        group_seeds(seed, members),
-        gradients=gradients,
+        PPOConfig(env_id=ENV_ID, time_limit=TIME_LIMIT, peb=True), group_seeds(seed, members)
     )
     if barrier is not None:
         barrier.wait(BARRIER_TIMEOUT_S)
@@ -390,16 +382,9 @@ def plan(args: argparse.Namespace) -> list[tuple[str, str, Callable[[], Result]]
                 lambda g=g: in_process(ours_ppo, steps=steps, seed=seed, members=g),
             )
         )
-    big = max(args.group_sizes)
-    rows.append(
-        (
-            "c_autograd",
-            f"(c') ours PPO, G={big}, autograd",
-            lambda: in_process(ours_ppo, steps=steps, seed=seed, members=big, gradients="autograd"),
-        )
-    )
     if not args.skip_sb3:
         rows.append(("d", "(d)  SB3 PPO", lambda: in_process(sb3_ppo, steps=steps, seed=seed)))
+    big = max(args.group_sizes)
     job = (ours_ppo, {"steps": steps, "seed": seed, "members": big})
     rows.append(
         (
@@ -446,12 +431,6 @@ def target_ratios(rows: dict[str, Result], big: int) -> list[Result]:
             ratio(rows.get("e"), ours, "steps_per_second"),
             ">=",
             1.7,
-        ),
-        (
-            f"written-out gradients / autograd (c / c', G={big})",
-            ratio(ours, rows.get("c_autograd"), "steps_per_second"),
-            ">=",
-            1.1,
         ),
     ]
     return [

@@ -166,8 +166,7 @@ def reference_loss(ppo, m, obs, actions, old_log_probs, advantages, returns):
 )
 def test_the_group_loss_and_gradient_are_each_members_own(env_id, entropy):
     """Each member's loss and gradient in the batched computation equal a plain one-network
-    implementation's, and the other members' data does not reach them; the written-out
-    gradient that training uses equals autograd's."""
+    implementation's, and the other members' data does not reach them."""
     limit = 15 if "Queue" in env_id else 1000
     config = PPOConfig(env_id=env_id, time_limit=limit, entropy_coef=entropy, time_aware=True)
     ppo = PPO(config, [0, 1000])
@@ -185,12 +184,9 @@ def test_the_group_loss_and_gradient_are_each_members_own(env_id, entropy):
     returns = torch.randn(2, n, generator=generator)
     report, total = ppo.losses(obs, actions, old, advantages, returns)
     total.backward()
-    gradient = ppo.model.layout.join([p.grad for p in ppo.parameters]).clone()
-    # the gradient training uses, written out, is autograd's
-    written_report = ppo.write_gradients(obs, actions, old, advantages, returns)
-    written = ppo.model.layout.join([p.grad for p in ppo.parameters])
-    assert torch.allclose(written, gradient, atol=1e-6)
-    assert torch.allclose(written_report, report, atol=1e-6)
+    gradient = ppo.model.layout.join(
+        [torch.zeros_like(p) if p.grad is None else p.grad for p in ppo.parameters]
+    )
     for m in range(2):
         loss, expected = reference_loss(
             ppo, m, obs[m], actions[m], old[m], advantages[m], returns[m]

@@ -99,16 +99,10 @@ class MLP:
 
     def forward(self, parameters: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
         """`parameters` from `RowLayout.split`, `x` (G, batch, inputs) -> (G, batch, outputs)."""
-        return self.forward_keeping(parameters, x)[0]
-
-    def forward_keeping(self, parameters: list[torch.Tensor], x: torch.Tensor):
-        """The output, and each layer's input, which `backward` needs."""
         members = x.shape[0]
         h = x
-        inputs = []
         last = len(self.layers) - 1
         for index, layer in enumerate(self.layers):
-            inputs.append(h)
             weight = _values(parameters, layer.weight).view(members, *layer.shape)
             bias = _values(parameters, layer.bias).unsqueeze(1)
             if layer.shape[1] == 1:
@@ -119,32 +113,7 @@ class MLP:
                 h = torch.baddbmm(bias, h, weight)
             if index < last:
                 h = torch.tanh(h)
-        return h, inputs
-
-    def backward(self, parameters, gradients, inputs, grad_output: torch.Tensor) -> None:
-        """Write d(loss)/d(parameters) into `gradients` (tensors shaped as `parameters`),
-        given d(loss)/d(output) (G, batch, outputs) and `forward_keeping`'s inputs; every
-        entry of this network's parameters is overwritten. Written out instead of autograd:
-        a minibatch step of a group of 10 costs a third less (`bench/ppo_throughput.py`)."""
-        members = grad_output.shape[0]
-        delta = grad_output
-        for index in range(len(self.layers) - 1, -1, -1):
-            layer, x = self.layers[index], inputs[index]
-            weight = _values(parameters, layer.weight).view(members, *layer.shape)
-            grad_weight = _values(gradients, layer.weight).view(members, *layer.shape)
-            if layer.shape[1] == 1:  # see forward: no single-column products
-                grad_weight.copy_((x * delta).sum(1).unsqueeze(-1))
-            elif grad_weight.is_contiguous():
-                torch.bmm(x.transpose(1, 2), delta, out=grad_weight)
-            else:
-                grad_weight.copy_(torch.bmm(x.transpose(1, 2), delta))
-            _values(gradients, layer.bias).copy_(delta.sum(1))
-            if index > 0:
-                if layer.shape[1] == 1:
-                    back = delta * weight.transpose(1, 2)
-                else:
-                    back = torch.bmm(delta, weight.transpose(1, 2))
-                delta = back * (1.0 - x * x)  # tanh' = 1 - tanh^2, x being tanh's output
+        return h
 
     def initialise(self, row: torch.Tensor, generator: torch.Generator, output_gain: float):
         """Orthogonal weights (gain sqrt(2) inside, `output_gain` at the output), zero biases,

@@ -63,13 +63,7 @@ class PPO:
         config: PPOConfig,
         seeds: Sequence[int],
         states: Sequence[dict[str, Any] | None] | None = None,
-        gradients: str = "written",
     ) -> None:
-        """`gradients`: "written" (`write_gradients`, what training uses) or "autograd"
-        (torch's backward pass through `losses`, for the benchmark and the tests)."""
-        if gradients not in ("written", "autograd"):
-            raise ValueError(f"gradients must be 'written' or 'autograd', got {gradients!r}")
-        self.gradients = gradients
         self.config = config
         self.seeds = [int(s) for s in seeds]
         if not self.seeds:
@@ -91,8 +85,6 @@ class PPO:
         # one tensor per parameter, (members, ...): see `tl_core.agents.networks`
         self.parameters = [p.requires_grad_() for p in self.model.layout.split(rows)]
         self._trained = [p for p in self.parameters if p.numel()]
-        for parameter in self.parameters:
-            parameter.grad = torch.zeros_like(parameter)
         self.optimizer = torch.optim.Adam(
             self._trained, lr=config.learning_rate, eps=ADAM_EPS, fused=True
         )
@@ -259,12 +251,9 @@ class PPO:
         """One gradient step of every member on its own minibatch (tensors of shape
         (members, minibatch, ...)); returns each member's (policy loss, value loss, entropy,
         clip fraction), shape (4, members)."""
-        if self.gradients == "autograd":
-            losses, total = self.losses(obs, actions, old_log_probs, advantages, returns)
-            self.optimizer.zero_grad(set_to_none=False)
-            total.backward()
-        else:
-            losses = self.write_gradients(obs, actions, old_log_probs, advantages, returns)
+        losses, total = self.losses(obs, actions, old_log_probs, advantages, returns)
+        self.optimizer.zero_grad(set_to_none=False)
+        total.backward()
         gradients = [p.grad for p in self._trained]
         # gradient-norm clipping per member: one norm over all of a member's parameters
         # (summed tensor by tensor: a sum over a stacked (tensors, G) matrix would reduce
@@ -276,53 +265,6 @@ class PPO:
         torch._foreach_mul_(gradients, [scale[:, None]] * len(gradients))
         self.optimizer.step()
         return losses
-
-    def write_gradients(self, obs, actions, old_log_probs, advantages, returns) -> torch.Tensor:
-        """The gradient of `losses` written out, into each parameter's `.grad` (the same
-        numbers as autograd's up to rounding: `tests/test_ppo.py`); returns the report."""
-        config, model, parameters = self.config, self.model, self.parameters
-        batch = obs.shape[1]
-        with torch.no_grad():
-            advantages = (advantages - advantages.mean(1, keepdim=True)) / (
-                advantages.std(1, keepdim=True) + 1e-8
-            )
-            policy_out, policy_inputs = model.policy_net.forward_keeping(parameters, obs)
-            value_out, value_inputs = model.value_net.forward_keeping(parameters, obs)
-            gradients = [p.grad for p in parameters]
-            if self.action.discrete:
-                log_p = torch.log_softmax(policy_out, dim=-1)
-                p = log_p.exp()
-                log_prob = log_p.gather(-1, actions[..., None])[..., 0]
-                entropy = -(p * log_p).sum(-1)
-            else:
-                log_std, inverse_std = model.log_std_and_inverse(parameters)
-                z = (actions - policy_out) * inverse_std[:, None, :]
-                log_prob = (-0.5 * z * z - log_std[:, None, :] - 0.5 * LOG_2PI).sum(-1)
-                entropy = (
-                    (log_std + 0.5 * (1.0 + LOG_2PI)).sum(-1, keepdim=True).expand_as(log_prob)
-                )
-            ratio = torch.exp(log_prob - old_log_probs)
-            clipped = torch.clamp(ratio, 1.0 - config.clip_range, 1.0 + config.clip_range)
-            unclipped, clipped = ratio * advantages, clipped * advantages
-            # d(loss)/d(log_prob): -A r / batch where the unclipped term is the minimum (or ties
-            # with it); where the clipped one is smaller it does not depend on the parameters
-            d_log_prob = torch.where(unclipped <= clipped, -advantages * ratio, 0.0) / batch
-            if self.action.discrete:
-                one_hot = torch.nn.functional.one_hot(actions, self.action.size).to(p.dtype)
-                d_out = d_log_prob[..., None] * (one_hot - p)
-                # -c_H mean(H), with dH/dlogits = -p (log p + H)
-                d_out += (config.entropy_coef / batch) * p * (log_p + entropy[..., None])
-            else:
-                d_out = d_log_prob[..., None] * z * inverse_std[:, None, :]
-                d_log_std = (d_log_prob[..., None] * (z * z - 1.0)).sum(1) - config.entropy_coef
-                gradients[model.log_std.index][:, : self.action.size] = d_log_std
-            d_value = (2.0 * config.value_coef / batch) * (value_out - returns[..., None])
-            model.policy_net.backward(parameters, gradients, policy_inputs, d_out)
-            model.value_net.backward(parameters, gradients, value_inputs, d_value)
-            policy_loss = -torch.minimum(unclipped, clipped).mean(1)
-            value_loss = ((value_out[..., 0] - returns) ** 2).mean(1)
-            clip_fraction = ((ratio - 1.0).abs() > config.clip_range).float().mean(1)
-            return torch.stack([policy_loss, value_loss, entropy.mean(1), clip_fraction])
 
     def losses(self, obs, actions, old_log_probs, advantages, returns):
         """Every member's PPO loss on its minibatch, and their sum (what backward runs on):
