@@ -224,7 +224,7 @@ class PPO:
             last_epoch = epoch == config.epochs - 1
             for start in range(0, batch, size):
                 minibatch = [t[:, start : start + size] for t in shuffled]
-                losses = self.minibatch_step(*minibatch)
+                losses = self.minibatch_step(*minibatch, report=last_epoch)
                 if last_epoch:
                     totals += losses * (minibatch[0].shape[1] / batch)  # the last epoch's means
         self.updates += 1
@@ -247,11 +247,13 @@ class PPO:
             )
         return stats
 
-    def minibatch_step(self, obs, actions, old_log_probs, advantages, returns) -> torch.Tensor:
+    def minibatch_step(
+        self, obs, actions, old_log_probs, advantages, returns, report: bool = True
+    ) -> torch.Tensor | None:
         """One gradient step of every member on its own minibatch (tensors of shape
-        (members, minibatch, ...)); returns each member's (policy loss, value loss, entropy,
-        clip fraction), shape (4, members)."""
-        losses, total = self.losses(obs, actions, old_log_probs, advantages, returns)
+        (members, minibatch, ...)); with `report`, each member's (policy loss, value loss,
+        entropy, clip fraction), shape (4, members)."""
+        losses, total = self.losses(obs, actions, old_log_probs, advantages, returns, report)
         self.optimizer.zero_grad(set_to_none=False)
         total.backward()
         gradients = [p.grad for p in self._trained]
@@ -266,7 +268,7 @@ class PPO:
         self.optimizer.step()
         return losses
 
-    def losses(self, obs, actions, old_log_probs, advantages, returns):
+    def losses(self, obs, actions, old_log_probs, advantages, returns, report: bool = True):
         """Every member's PPO loss on its minibatch, and their sum (what backward runs on):
 
         L = -mean(min(r A, clip(r, 1 - eps, 1 + eps) A)) - c_H mean(H) + c_V mean((V - R)^2),
@@ -295,10 +297,12 @@ class PPO:
         per_member = (
             policy_loss - config.entropy_coef * entropy_mean + config.value_coef * value_loss
         )
+        if not report:
+            return None, per_member.sum()
         with torch.no_grad():
             clip_fraction = ((ratio - 1.0).abs() > config.clip_range).float().mean(1)
-            report = torch.stack([policy_loss, value_loss, entropy_mean, clip_fraction])
-        return report, per_member.sum()
+            stats = torch.stack([policy_loss, value_loss, entropy_mean, clip_fraction])
+        return stats, per_member.sum()
 
     def diverged_members(self) -> set[int]:
         """Members whose parameters are no longer finite (a member's NaN stays its own)."""
