@@ -259,8 +259,3 @@ class NumpyActorCritic:
 def log_softmax(logits: np.ndarray) -> np.ndarray:
     shifted = logits - logits.max(-1, keepdims=True)
     return shifted - np.log(np.exp(shifted).sum(-1, keepdims=True))
-
-
-def gaussian_log_prob(action: np.ndarray, mean: np.ndarray, log_std: np.ndarray) -> np.ndarray:
-    z = (action - mean) * np.exp(-log_std)
-    return (-0.5 * z * z - log_std - 0.5 * LOG_2PI).sum(-1)
