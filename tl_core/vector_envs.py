@@ -16,8 +16,7 @@ Two backends, the same contract:
 Episodes reset in the step that ends them: the observation returned is the next episode's
 first one, and the ended episode's last observation is in `final_observations` (EnvPool
 resets in the *next* step instead, so the ended environments are reset here at once, by id).
-The
-remaining-time feature of a time-aware agent is appended here, from each environment's
+The remaining-time feature of a time-aware agent is appended here, from each environment's
 elapsed steps, with `tl_core.time_limits.remaining_time_feature` on both backends.
 """
 
