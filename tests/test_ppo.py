@@ -354,3 +354,45 @@ def test_cli_trains_any_gymnasium_env_and_evaluates_its_checkpoint(tmp_path):
 def test_ppo_cli_bad_input(args, message):
     out = tl(*args)
     assert out.returncode == 2 and message in out.stderr and "Traceback" not in out.stderr
+
+
+def test_a_checkpoint_from_before_seed_groups_still_acts_but_does_not_resume(tmp_path):
+    """Format 1 (the PPO before seed groups) held the same policy arrays: it loads to act and
+    be evaluated; its old training state is not offered for resuming."""
+    ppo = PPO(PPOConfig(env_id="InvertedPendulum-v5", time_limit=1000, rollout_steps=256), [0])
+    ppo.train_iteration()
+    policy = ppo.policy()
+    torch.save(
+        {
+            "format": "tl-ppo-checkpoint-1",
+            "config": json.dumps({"env_id": "InvertedPendulum-v5"}),
+            "agent": "standard",
+            "seed": 0,
+            "policy": {k: torch.as_tensor(np.asarray(v)) for k, v in policy.arrays().items()},
+            "training_state": {"theta": torch.zeros(3), "steps": 256, "updates": 1},
+            "metrics": json.dumps({"return": 1.0}),
+        },
+        tmp_path / "old.pt",
+    )
+    loaded = load_checkpoint(tmp_path / "old.pt")
+    obs = np.random.default_rng(0).standard_normal((4, 4))
+    assert np.array_equal(loaded["policy"].act(obs), policy.act(obs))
+    assert loaded["architecture"]["hidden_sizes"] == [64, 64]
+    assert loaded["training_state"] == {}
+
+
+def test_a_run_of_an_earlier_ppo_version_is_refused_resuming(tmp_path):
+    import sqlite3
+
+    from tl_core.runs import RunManager, RunManagerError, specs_for
+
+    config, _ = resolve(get_preset("inverted-pendulum"), [])
+    [spec] = specs_for("inverted-pendulum", "ppo", config, AgentSwitches(), [0])
+    with RunManager(tmp_path / "runs.sqlite", workers=1) as manager:
+        run_id = manager.store.create_run(spec, "test", 1)
+        manager.store.finish(run_id, "failed", error="interrupted")
+        manager.store.add_checkpoint(run_id, 256, str(tmp_path / "old.pt"))
+        with sqlite3.connect(tmp_path / "runs.sqlite") as db:
+            db.execute("UPDATE runs SET version = 'ppo-1' WHERE id = ?", (run_id,))
+        with pytest.raises(RunManagerError, match="trained by ppo-1"):
+            manager.resume(run_id)

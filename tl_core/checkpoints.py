@@ -21,6 +21,9 @@ import torch
 from tl_core.agents.policy import NumpyActorCritic, architecture
 
 FORMAT = "tl-ppo-checkpoint-2"
+# before seed groups: the same policy arrays, no recorded architecture, and a training state
+# of the old PPO; such a file still loads to act and be evaluated, but cannot resume
+EARLIER_FORMAT = "tl-ppo-checkpoint-1"
 
 
 class CheckpointError(ValueError):
@@ -67,16 +70,13 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
         raise CheckpointError(
             f"{path} is not a readable checkpoint ({type(error).__name__}: {first_line})"
         ) from None
-    if isinstance(payload, dict) and payload.get("format") == "tl-ppo-checkpoint-1":
-        raise CheckpointError(
-            f"{path} was written before seed groups (tl-ppo-checkpoint-1): train it again"
-        )
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+    if not isinstance(payload, dict) or payload.get("format") not in (FORMAT, EARLIER_FORMAT):
         raise CheckpointError(f"{path} is not a {FORMAT} file")
     try:
         arrays = {k: v.numpy() for k, v in payload["policy"].items()}
         policy = NumpyActorCritic.from_arrays(arrays)
-        recorded = json.loads(payload["architecture"])
+        earlier = payload["format"] == EARLIER_FORMAT
+        recorded = architecture_of(policy) if earlier else json.loads(payload["architecture"])
         if recorded != architecture_of(policy):
             raise ValueError(
                 f"its weights are not the networks it records ({recorded}, found "
@@ -88,7 +88,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
             "seed": payload["seed"],
             "architecture": recorded,
             "policy": policy,
-            "training_state": payload["training_state"],
+            "training_state": {} if earlier else payload["training_state"],
             "metrics": json.loads(payload["metrics"]),
         }
     except (KeyError, ValueError, TypeError, AttributeError) as error:

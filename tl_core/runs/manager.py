@@ -28,7 +28,7 @@ from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from tl_core.runs.spec import RunSpec
+from tl_core.runs.spec import ALGORITHM_VERSIONS, RunSpec
 from tl_core.runs.store import FINAL_STATUSES, RunStore, owner_is_alive, this_process
 
 Callback = Callable[[dict[str, Any]], None]
@@ -168,6 +168,11 @@ class RunManager:
             raise RunManagerError(f"run {run_id} is {run['status']}: only failed runs resume")
         if not run["checkpoint"]:
             raise RunManagerError(f"run {run_id} has no checkpoint to resume from")
+        if run["version"] != ALGORITHM_VERSIONS["ppo"]:
+            raise RunManagerError(
+                f"run {run_id} was trained by {run['version']}, this code is "
+                f"{ALGORITHM_VERSIONS['ppo']}: it cannot go on; train it again"
+            )
         task = {
             "task_id": uuid.uuid4().hex[:12],
             "kind": "ppo",
