@@ -193,8 +193,9 @@ def test_the_group_loss_and_gradient_are_each_members_own(env_id, entropy):
         )
         policy_loss, value_loss, entropy_mean, _ = report[:, m]
         ours = policy_loss - config.entropy_coef * entropy_mean + config.value_coef * value_loss
+        # float32 summed in other orders (batched products against one network's)
         assert float(ours) == pytest.approx(float(loss), rel=1e-5, abs=1e-6)
-        assert torch.allclose(gradient[m], expected, atol=1e-6)
+        assert torch.allclose(gradient[m], expected, rtol=1e-4, atol=1e-6)
         assert expected.abs().max() > 1e-3
 
 
