@@ -70,13 +70,17 @@ class ActorCritic:
 
     def numpy_policy(self, row: torch.Tensor, normalizer: RunningNormalizer) -> NumpyActorCritic:
         """One member's parameter row as a policy that acts with numpy."""
-        rows = row.detach()[None].numpy()
         return NumpyActorCritic(
-            [(w[0], b[0]) for w, b in self.policy_net.numpy_weights(rows)],
-            [(w[0], b[0]) for w, b in self.value_net.numpy_weights(rows)],
-            rows[0, self.log_std.row].astype(np.float64),
-            self.action,
-            normalizer.frozen_copy(),
+            *self._numpy_arrays(row.detach().numpy()), self.action, normalizer.frozen_copy()
+        )
+
+    def _numpy_arrays(self, rows: np.ndarray):
+        """float64 copies of the policy and value layers and the log std, from one row or a
+        matrix of rows."""
+        return (
+            self.policy_net.numpy_weights(rows),
+            self.value_net.numpy_weights(rows),
+            rows[..., self.log_std.row].astype(np.float64),
         )
 
     def log_std_and_inverse(self, parameters: list[torch.Tensor]):
@@ -91,13 +95,7 @@ class ActorCritic:
     def actor(self, parameters: list[torch.Tensor], normalizers) -> GroupActor:
         """The members' current policies as numpy arrays, for acting in a rollout."""
         rows = self.layout.join(parameters).numpy()
-        return GroupActor(
-            self.policy_net.numpy_weights(rows),
-            self.value_net.numpy_weights(rows),
-            rows[:, self.log_std.row].astype(np.float64),
-            self.action,
-            normalizers,
-        )
+        return GroupActor(*self._numpy_arrays(rows), self.action, normalizers)
 
 
 def architecture(obs_size: int, action: ActionSpec, hidden: tuple[int, ...]) -> dict:
