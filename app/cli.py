@@ -8,8 +8,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from tl_core import cli as core_cli
-from tl_core.cli_train import UsageError
+from tl_core.cli import main as core_cli
+from tl_core.cli.common import UsageError
 
 LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
 

@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from tl_core.time_limits import ALL_SWITCHES
+
 # viridis at five stops
 _STOPS = np.array(
     [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=float
 )
-VARIANT_COLORS = {
-    "Standard": (214, 120, 40),
-    "TA": (26, 115, 230),
-    "PEB": (26, 153, 26),
-    "TA+PEB": (120, 60, 180),
-}  # the paper's TA blue and PEB green
+VARIANT_COLORS = {s.label: s.color for s in ALL_SWITCHES}  # keyed by the lanes' labels
 
 
 def value_colors(values: np.ndarray, low: float, high: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Policies playing live in MuJoCo scenes: the engine behind the dashboard's MuJoCo views.
 
 A `PolicyPlayer` belongs to one view in one browser. It holds one environment per copy shown
-(one copy per variant: "TA", "Standard", ...), built with `tl_core.env_factory.make_env` so a
+(one copy per variant: "TA", "Standard", ...), built with `tl_core.envs.factory.make_env` so a
 time-aware policy sees its remaining-time feature, and a thread that, while the view is
 visible, steps every copy with its numpy policy (`NumpyActorCritic.act`, no torch per step) so
 that simulated time runs at real time x `speed`, and poses the copies' `MujocoScene`s
@@ -49,7 +49,7 @@ import numpy as np
 
 from app.mujoco_viser import MujocoScene
 from tl_core.agents.policy import ActionSpec, NumpyActorCritic
-from tl_core.env_factory import make_env
+from tl_core.envs.factory import make_env
 
 log = logging.getLogger(__name__)
 

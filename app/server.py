@@ -66,7 +66,7 @@ class Dashboard:
 
     def _import_static(self) -> None:
         try:
-            from tl_core.static import import_into
+            from tl_core.shipped import import_into
 
             imported = import_into(self.manager.store, should_stop=self._stopping.is_set)
             if imported:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from tl_core.env_factory import make_env
+from tl_core.envs.factory import make_env
 from tl_core.evaluation import run_episode
 
 

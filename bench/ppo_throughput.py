@@ -13,7 +13,7 @@ steps per second, in total over a group's members. Rows:
   (-100, 100)) or after 1000 steps. It leaves out what Gymnasium adds per step: the
   `mj_rnePostConstraint` call, the reward, the info dict and the wrappers.
 - (b) `gym.make("Hopper-v5")` with random actions, resetting when an episode ends.
-- (b2) `tl_core.vector_envs.GroupEnvs` with random actions, G members of one env each (the
+- (b2) `tl_core.envs.vector.GroupEnvs` with random actions, G members of one env each (the
   layout of a seed group), backend "auto" (the row says which backend stepped it).
 - (c) our PPO, `PPO(PPOConfig("Hopper-v5", time_limit=1000, peb=True), seeds)` for each
   group size G (seeds 0, 1000, ...), the paper's hyperparameters; rollout and update timed
@@ -141,7 +141,7 @@ def group_envs_loop(steps: int, seed: int, members: int) -> Result:
     """(b2) `GroupEnvs` of `members` members of one env each, random actions."""
     import numpy as np
 
-    from tl_core.vector_envs import GroupEnvs
+    from tl_core.envs.vector import GroupEnvs
 
     envs = GroupEnvs(ENV_ID, group_seeds(seed, members), 1, TIME_LIMIT, False)
     envs.reset()

@@ -18,7 +18,8 @@ import gymnasium as gym
 import tl_core  # noqa: F401
 from tl_core.agents.qlearning import QLearningConfig, VectorQLearning
 from tl_core.presets import PAPER_SEEDS, get_preset, resolve
-from tl_core.train_tabular import AgentSwitches, train_tabular
+from tl_core.time_limits import Switches
+from tl_core.train_tabular import train_tabular
 
 
 def pure_python_q_learning(model, updates: int, seed: int) -> float:
@@ -76,7 +77,7 @@ def main() -> None:
     config, _ = resolve(get_preset("two-goal-gridworld"), [])
     started = time.perf_counter()
     for agent in ("standard", "ta", "peb"):
-        result = train_tabular(config, AgentSwitches.parse(agent), PAPER_SEEDS)
+        result = train_tabular(Switches.parse(agent).apply(config), PAPER_SEEDS)
         print(
             f"two-goal-gridworld {agent:<8}: {result['metrics']['seconds']:.2f} s, "
             f"{result['metrics']['updates']:,} updates"

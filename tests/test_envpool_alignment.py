@@ -30,8 +30,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from tl_core.envs.vector import ENVPOOL_TASKS, GroupEnvs
 from tl_core.time_limits import remaining_time_feature
-from tl_core.vector_envs import ENVPOOL_TASKS, GroupEnvs
 
 envpool = pytest.importorskip("envpool")
 

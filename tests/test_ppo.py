@@ -15,9 +15,8 @@ from tl_core.agents.networks import MLP, RowLayout, numpy_mlp
 from tl_core.agents.ppo import PPO, PPOConfig
 from tl_core.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
 from tl_core.presets import get_preset, resolve
-from tl_core.time_limits import remaining_time_feature
+from tl_core.time_limits import Switches, remaining_time_feature
 from tl_core.train_ppo import train_ppo
-from tl_core.train_tabular import AgentSwitches
 
 
 class CountingEnv(gym.Env):
@@ -268,7 +267,7 @@ def test_checkpoint_round_trip_resume_and_damaged_files(tmp_path):
 
 def test_inverted_pendulum_reaches_950_within_150k_steps():
     config, _ = resolve(get_preset("inverted-pendulum"), ["steps=150000", "eval_every=10240"])
-    result = train_ppo(config, AgentSwitches(), seed=0)
+    result = train_ppo(Switches().apply(config), seed=0)
     assert max(result["curve"]["return"]) >= 950
 
 
@@ -276,8 +275,8 @@ def queue_of_cars_agreement(agent: str, steps: int) -> float:
     """Share of the reachable (slot, remaining time) cells with a clear optimum (advantage
     > 0.01) where P(dangerous) > 0.5 exactly when backward induction says "dangerous"."""
     config, _ = resolve(get_preset("queue-of-cars-ppo"), [f"steps={steps}"])
-    switches = AgentSwitches.parse(agent)
-    result = train_ppo(config, switches, seed=0, checkpoint_path=None)
+    switches = Switches.parse(agent)
+    result = train_ppo(switches.apply(config), seed=0, checkpoint_path=None)
     assert result["metrics"]["return"] > 0.4
     from tl_core.describe import queue_of_cars_p_dangerous
 
@@ -388,7 +387,7 @@ def test_a_run_of_an_earlier_ppo_version_is_refused_resuming(tmp_path):
     from tl_core.runs import RunManager, RunManagerError, specs_for
 
     config, _ = resolve(get_preset("inverted-pendulum"), [])
-    [spec] = specs_for("inverted-pendulum", "ppo", config, AgentSwitches(), [0])
+    [spec] = specs_for("inverted-pendulum", "ppo", config, Switches(), [0])
     with RunManager(tmp_path / "runs.sqlite", workers=1) as manager:
         run_id = manager.store.create_run(spec, "test", 1)
         manager.store.finish(run_id, "failed", error="interrupted")

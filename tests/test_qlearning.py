@@ -11,7 +11,8 @@ from tl_core import exact
 from tl_core.agents.qlearning import QLearningConfig, VectorQLearning
 from tl_core.envs.tabular import TabularModel
 from tl_core.presets import PAPER_SEEDS, get_preset, resolve
-from tl_core.train_tabular import AgentSwitches, q_learning_config, train_tabular
+from tl_core.time_limits import Switches
+from tl_core.train_tabular import train_tabular
 
 TWO_GOAL = gym.make("tl/TwoGoalGridworld-v0").unwrapped.model
 LAST_MOMENT = gym.make("tl/LastMoment-v0").unwrapped.model
@@ -21,7 +22,7 @@ UP, DOWN, LEFT, RIGHT, STAY = range(5)
 def preset_learner(name, agent, seeds=PAPER_SEEDS, **overrides):
     config, _ = resolve(get_preset(name), [f"{k}={v}" for k, v in overrides.items()])
     model = gym.make(config.env_id).unwrapped.model
-    learner = VectorQLearning(model, q_learning_config(config, AgentSwitches.parse(agent)), seeds)
+    learner = VectorQLearning(model, Switches.parse(agent).apply(config), seeds)
     learner.run(config.steps)
     return learner
 
@@ -165,7 +166,7 @@ def replay_learning_speed(peb: bool, capacity: int) -> float:
     config = dataclasses.replace(
         preset.config, replay_capacity=capacity, steps=20_000, eval_every=1000
     )
-    result = train_tabular(config, AgentSwitches(peb=peb), preset.seeds)
+    result = train_tabular(Switches(peb=peb).apply(config), preset.seeds)
     return float(np.mean(result["curve"]["return"]))
 
 

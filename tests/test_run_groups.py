@@ -16,7 +16,7 @@ from tl_core.checkpoints import load_checkpoint
 from tl_core.presets import get_preset, resolve
 from tl_core.runs import RunManager, RunManagerError, specs_for
 from tl_core.runs.manager import DEFAULT_GROUP_SIZE
-from tl_core.train_tabular import AgentSwitches
+from tl_core.time_limits import Switches
 
 PRESET = "inverted-pendulum-values"
 SEEDS = (0, 1000, 2000)
@@ -34,7 +34,7 @@ def tiny_specs(seeds=SEEDS, steps=2048, agent="standard"):
         "eval_episodes=1",
     ]
     config, _ = resolve(get_preset(PRESET), settings)
-    return specs_for(PRESET, "ppo", config, AgentSwitches.parse(agent), seeds)
+    return specs_for(PRESET, "ppo", config, Switches.parse(agent), seeds)
 
 
 class StartedPids:

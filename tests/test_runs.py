@@ -16,12 +16,12 @@ import pytest
 import tl_core  # noqa: F401
 from tl_core.presets import get_preset, resolve
 from tl_core.runs import RunManager, RunStore, specs_for
-from tl_core.train_tabular import AgentSwitches
+from tl_core.time_limits import Switches
 
 
 def two_goal_specs(agent="standard", seeds=(0, 1000), steps=300):
     config, _ = resolve(get_preset("two-goal-gridworld"), [f"steps={steps}"])
-    return specs_for("two-goal-gridworld", "tabular", config, AgentSwitches.parse(agent), seeds)
+    return specs_for("two-goal-gridworld", "tabular", config, Switches.parse(agent), seeds)
 
 
 def pendulum_specs(steps, seeds=(0,), agent="standard", **overrides):
@@ -33,7 +33,7 @@ def pendulum_specs(steps, seeds=(0,), agent="standard", **overrides):
         "rollout_steps=1024",
     ] + [f"{k}={v}" for k, v in overrides.items()]
     config, _ = resolve(get_preset("inverted-pendulum"), settings)
-    return specs_for("inverted-pendulum", "ppo", config, AgentSwitches.parse(agent), seeds)
+    return specs_for("inverted-pendulum", "ppo", config, Switches.parse(agent), seeds)
 
 
 @pytest.fixture

@@ -80,7 +80,6 @@ def test_members_differ_from_each_other():
 def test_a_member_that_diverges_fails_alone_and_the_others_are_untouched():
     from tl_core.presets import PPOExperiment
     from tl_core.train_ppo import Member, train_ppo_group
-    from tl_core.train_tabular import AgentSwitches
 
     experiment = PPOExperiment(
         env_id="InvertedPendulum-v5",
@@ -100,12 +99,11 @@ def test_a_member_that_diverges_fails_alone_and_the_others_are_untouched():
     failures = []
     mixed = train_ppo_group(
         experiment,
-        AgentSwitches(),
         [Member(0), Member(SEED), Member(2000)],
         on_update=poison_seed_1000,
         on_member_failed=lambda m, error: failures.append((m, error)),
     )
-    clean = train_ppo_group(experiment, AgentSwitches(), [Member(0), Member(2000)])
+    clean = train_ppo_group(experiment, [Member(0), Member(2000)])
     assert [m for m, _ in failures] == [1] and "non-finite" in failures[0][1]
     assert mixed[1] is None
     for ours, theirs in zip([mixed[0], mixed[2]], clean, strict=True):

@@ -10,23 +10,25 @@ import sys
 
 import pytest
 
-from tl_core import static
+from tl_core import shipped
 from tl_core.runs.store import RunStore
 
 
 def manifest_entries() -> dict[str, dict]:
-    return {entry["name"]: entry for entry in static.load_manifest()["artifacts"]}
+    return {entry["name"]: entry for entry in shipped.load_manifest()["artifacts"]}
 
 
 def test_static_is_small_and_every_artifact_is_described():
-    total = sum(path.stat().st_size for path in static.STATIC_DIR.rglob("*") if path.is_file())
+    total = sum(path.stat().st_size for path in shipped.STATIC_DIR.rglob("*") if path.is_file())
     assert total <= 30e6
     entries = manifest_entries()
-    assert set(entries) == {a.name for a in static.ARTIFACTS} | {c.name for c in static.CURVE_SETS}
+    assert set(entries) == {a.name for a in shipped.ARTIFACTS} | {
+        c.name for c in shipped.CURVE_SETS
+    }
     for entry in entries.values():
         commands = entry.get("commands") or [entry["command"]]
         assert all(c.startswith("tl train ") for c in commands) and entry["code_version"]["ppo"]
-        assert (static.STATIC_DIR / entry["path"]).is_file()
+        assert (shipped.STATIC_DIR / entry["path"]).is_file()
         if entry["kind"] == "checkpoint":
             assert entry["seed"] == 0 and entry["steps"] > 0
             assert entry["metric"]["name"] and entry["metric"]["tolerance"] > 0
@@ -41,7 +43,7 @@ def test_tl_static_verify_quick_remeasures_every_checkpoint():
     )
     assert completed.returncode == 0, completed.stdout + completed.stderr
     results = json.loads(completed.stdout)
-    checkpoints = [a.name for a in static.ARTIFACTS]
+    checkpoints = [a.name for a in shipped.ARTIFACTS]
     assert sorted(r["name"] for r in results) == sorted(checkpoints)
     assert all(r["ok"] and r["measured"] is not None for r in results)
 
@@ -64,21 +66,21 @@ def test_the_shipped_pairs_show_the_papers_effects():
 
 def test_a_damaged_checkpoint_fails_verify_naming_it(tmp_path):
     copy = tmp_path / "static"
-    shutil.copytree(static.STATIC_DIR, copy)
+    shutil.copytree(shipped.STATIC_DIR, copy)
     damaged = copy / "checkpoints" / "photo-finish-ta.pt"
     damaged.write_bytes(damaged.read_bytes()[:500])
-    results = {r["name"]: r for r in static.verify(copy, quick=True, names=["photo-finish-ta"])}
+    results = {r["name"]: r for r in shipped.verify(copy, quick=True, names=["photo-finish-ta"])}
     assert not results["photo-finish-ta"]["ok"]
     assert str(damaged) in results["photo-finish-ta"]["error"]
 
 
 def test_imported_runs_are_the_runs_their_presets_would_train(tmp_path):
     store = RunStore(tmp_path / "runs.sqlite")
-    imported = static.import_into(store)
-    assert sorted(imported) == sorted(a.name for a in static.ARTIFACTS)
-    assert static.import_into(store) == []  # the second time, nothing new
-    for artifact in static.ARTIFACTS:
-        spec = static.artifact_spec(artifact)
+    imported = shipped.import_into(store)
+    assert sorted(imported) == sorted(a.name for a in shipped.ARTIFACTS)
+    assert shipped.import_into(store) == []  # the second time, nothing new
+    for artifact in shipped.ARTIFACTS:
+        spec = shipped.artifact_spec(artifact)
         run = store.find_reusable(spec.key)
         assert run is not None and run["status"] == "done" and run["config"] == spec.config
     store.close()
@@ -86,20 +88,20 @@ def test_imported_runs_are_the_runs_their_presets_would_train(tmp_path):
 
 def test_deleting_an_imported_run_keeps_the_shipped_file(tmp_path):
     store = RunStore(tmp_path / "runs.sqlite")
-    static.import_into(store)
-    artifact = static.ARTIFACTS[0]
-    run = store.find_reusable(static.artifact_spec(artifact).key)
-    shipped = static.STATIC_DIR / manifest_entries()[artifact.name]["path"]
-    before = shipped.read_bytes()
+    shipped.import_into(store)
+    artifact = shipped.ARTIFACTS[0]
+    run = store.find_reusable(shipped.artifact_spec(artifact).key)
+    shipped_file = shipped.STATIC_DIR / manifest_entries()[artifact.name]["path"]
+    before = shipped_file.read_bytes()
     assert store.delete(run["id"])
-    assert store.find_reusable(static.artifact_spec(artifact).key) is None
-    assert shipped.read_bytes() == before
+    assert store.find_reusable(shipped.artifact_spec(artifact).key) is None
+    assert shipped_file.read_bytes() == before
     store.close()
 
 
 @pytest.mark.parametrize("name", ["mujoco-ta-hopper-gamma0.99", "mujoco-ta-hopper-gamma1"])
 def test_the_precomputed_curves_have_both_agents(name):
-    curves = json.loads((static.STATIC_DIR / manifest_entries()[name]["path"]).read_text())
+    curves = json.loads((shipped.STATIC_DIR / manifest_entries()[name]["path"]).read_text())
     assert sorted(run["agent"] for run in curves["runs"]) == ["standard", "ta"]
     for run in curves["runs"]:
         steps = [point["step"] for point in run["curve"]]
@@ -116,22 +118,22 @@ def test_every_manifest_entry_resolves_to_a_run_a_view_asks_for(tmp_path):
     view_presets = {getattr(load_view(view_id), "preset", None) for view_id in VIEWS}
     view_presets |= set(LEARNERS.values())
     store = RunStore(tmp_path / "runs.sqlite")
-    static.import_into(store)
-    by_name = {a.name: a for a in static.ARTIFACTS}
-    for entry in static.load_manifest()["artifacts"]:
+    shipped.import_into(store)
+    by_name = {a.name: a for a in shipped.ARTIFACTS}
+    for entry in shipped.load_manifest()["artifacts"]:
         if entry["kind"] == "curves":
             specs = {
                 (s.agent, s.seed): s.key
-                for s in static._curve_specs(
-                    next(c for c in static.CURVE_SETS if c.name == entry["name"])
+                for s in shipped._curve_specs(
+                    next(c for c in shipped.CURVE_SETS if c.name == entry["name"])
                 )
             }
-            curves = json.loads((static.STATIC_DIR / entry["path"]).read_text())
+            curves = json.loads((shipped.STATIC_DIR / entry["path"]).read_text())
             assert all(specs[(r["agent"], r["seed"])] == r["run_key"] for r in curves["runs"])
             continue
         artifact = by_name[entry["name"]]
         assert artifact.preset in view_presets
-        spec = static.artifact_spec(artifact)
+        spec = shipped.artifact_spec(artifact)
         assert entry["run_key"] == spec.key, entry["name"]
         run = store.find_reusable(spec.key)
         assert run is not None and run["status"] == "done"

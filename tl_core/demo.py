@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from tl_core.cli_format import format_grid
+from tl_core.cli.format import format_grid
 from tl_core.presets import get_preset, resolve
 from tl_core.solve import solve
-from tl_core.train_tabular import AgentSwitches, train_tabular
+from tl_core.time_limits import Switches
+from tl_core.train_tabular import train_tabular
 
 
 def run_demo() -> None:
@@ -20,7 +21,7 @@ def run_demo() -> None:
     preset = get_preset("two-goal-gridworld")
     config, _ = resolve(preset, [])
     for agent in ("standard", "ta", "peb"):
-        result = train_tabular(config, AgentSwitches.parse(agent), preset.seeds)
+        result = train_tabular(Switches.parse(agent).apply(config), preset.seeds)
         seconds = result["metrics"]["seconds"]
         print(f"Two-Goal Gridworld, {agent} Q-learning, 10 seeds ({seconds:.1f} s):")
         print(format_grid(result["values"], result["policy"]))

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from tl_core.agents.policy import NumpyActorCritic
-from tl_core.env_factory import make_env
+from tl_core.envs.factory import make_env
 
 EVAL_SEED_OFFSET = 1_000_000  # evaluation episodes never reuse a training episode's seed
 

@@ -14,12 +14,84 @@ bootstraps from the value of the last state; at an environmental termination it 
 
 The standard agent of the paper (the 2018 baselines) treats a timeout as a termination:
 it neither sees the time nor bootstraps at truncations.
+
+`Switches` carries the two from a checkbox (or `--agent`) to these functions: `apply` sets
+them on an experiment's config once, and the agents read them there (`config.switches`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 import gymnasium as gym
 import numpy as np
+
+
+@dataclass(frozen=True)
+class Switches:
+    """The paper's two independent switches; both off is the standard agent."""
+
+    time_aware: bool = False  # TA: the remaining time is part of the input (section 2)
+    peb: bool = False  # PEB: bootstrap at time-limit truncations (section 3)
+
+    @property
+    def name(self) -> str:
+        """ "standard", "ta", "peb" or "ta+peb": run specs, `--agent`, checkpoints."""
+        parts = [p for p, on in (("ta", self.time_aware), ("peb", self.peb)) if on]
+        return "+".join(parts) or "standard"
+
+    @property
+    def label(self) -> str:
+        """ "Standard", "TA", "PEB" or "TA+PEB": what plots, legends and lanes say."""
+        return "Standard" if self.name == "standard" else self.name.upper()
+
+    @property
+    def color(self) -> tuple[int, int, int]:
+        """RGB, the paper's TA blue and PEB green, the same in the dashboard and the report."""
+        return AGENT_COLORS[self.name]
+
+    @property
+    def hex_color(self) -> str:
+        return "#{:02x}{:02x}{:02x}".format(*self.color)
+
+    @classmethod
+    def parse(cls, name: str) -> Switches:
+        """The inverse of `name` (any case); a ValueError names the four choices."""
+        if name.lower() == "standard":
+            return cls()
+        parts = set(name.lower().split("+"))
+        if not parts or not parts <= {"ta", "peb"}:
+            raise ValueError(f"unknown agent {name!r}; use standard, ta, peb or ta+peb")
+        return cls(time_aware="ta" in parts, peb="peb" in parts)
+
+    def apply(self, config):
+        """The experiment config (any dataclass with `time_aware` and `peb`) with these set."""
+        return dataclasses.replace(config, time_aware=self.time_aware, peb=self.peb)
+
+
+AGENT_COLORS = {
+    "standard": (214, 120, 40),
+    "ta": (26, 115, 230),
+    "peb": (26, 153, 26),
+    "ta+peb": (120, 60, 180),
+}
+STANDARD = Switches()
+TIME_AWARE = Switches(time_aware=True)
+PEB = Switches(peb=True)
+TIME_AWARE_PEB = Switches(time_aware=True, peb=True)
+ALL_SWITCHES = (STANDARD, TIME_AWARE, PEB, TIME_AWARE_PEB)
+
+
+class SwitchedConfig:
+    """Mixin of the agents' configs, whose `time_aware` and `peb` fields are the switches."""
+
+    time_aware: bool
+    peb: bool
+
+    @property
+    def switches(self) -> Switches:
+        return Switches(self.time_aware, self.peb)
 
 
 def remaining_time_feature(elapsed_steps, time_limit: int):

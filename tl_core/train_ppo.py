@@ -23,7 +23,6 @@ from tl_core.agents.ppo_config import CURVE_KEYS
 from tl_core.checkpoints import save_checkpoint
 from tl_core.evaluation import evaluate
 from tl_core.presets import PPOExperiment
-from tl_core.train_tabular import AgentSwitches, with_switches
 
 # on_progress(ppo, member, point) after each curve point of a member
 Progress = Callable[[Any, int, dict[str, Any]], None]
@@ -41,24 +40,22 @@ class Member:
 
 def train_ppo_group(
     experiment: PPOExperiment,
-    agent: AgentSwitches,
     members: Sequence[Member],
     on_progress: Progress | None = None,
     on_update: Callable[[Any], None] | None = None,
     members_to_stop: Callable[[], set[int]] | None = None,
     on_member_failed: Callable[[int, str], None] | None = None,
 ) -> list[dict[str, Any] | None]:
-    """Train every member to `experiment.steps`; one result per member (None for a member
-    that was stopped or failed). `on_update(ppo)` runs after every update and may raise to
-    stop the whole group."""
+    """Train every member of `experiment` (its switches set, `Switches.apply`) to its steps;
+    one result per member (None for a member that was stopped or failed). `on_update(ppo)`
+    runs after every update and may raise to stop the whole group."""
     import torch
 
     from tl_core.agents.ppo import PPO
 
     torch.set_num_threads(1)  # several workers share few cores: one thread each is fastest
-    config = with_switches(experiment, agent)
     states = [m.resume_state for m in members]
-    ppo = PPO(config, [m.seed for m in members], states if any(states) else None)
+    ppo = PPO(experiment, [m.seed for m in members], states if any(states) else None)
     curves = [m.curve if m.curve is not None else {key: [] for key in CURVE_KEYS} for m in members]
     active = set(range(len(members)))
     started = time.perf_counter()
@@ -79,7 +76,7 @@ def train_ppo_group(
                 actor = ppo.actor()
                 for m in sorted(active):
                     point = curve_point(
-                        ppo, m, actor.member(m), experiment, agent, members[m].seed, stats[m]
+                        ppo, m, actor.member(m), experiment, members[m].seed, stats[m]
                     )
                     point["seconds"] = round(time.perf_counter() - started, 3)
                     for key in CURVE_KEYS:
@@ -89,7 +86,7 @@ def train_ppo_group(
         seconds = time.perf_counter() - started
         actor = ppo.actor()
         return [
-            _final(ppo, m, actor.member(m), experiment, agent, members[m], curves[m], seconds)
+            _final(ppo, m, actor.member(m), experiment, members[m], curves[m], seconds)
             if m in active
             else None
             for m in range(len(members))
@@ -100,21 +97,20 @@ def train_ppo_group(
 
 def train_ppo(
     experiment: PPOExperiment,
-    agent: AgentSwitches,
     seed: int,
     checkpoint_path: str | Path | None = None,
 ) -> dict[str, Any]:
     """One run: a group of one."""
-    (result,) = train_ppo_group(experiment, agent, [Member(seed, checkpoint_path)])
+    (result,) = train_ppo_group(experiment, [Member(seed, checkpoint_path)])
     return result
 
 
-def _final(ppo, m, policy, experiment, agent, member: Member, curve, seconds) -> dict:
+def _final(ppo, m, policy, experiment, member: Member, curve, seconds) -> dict:
     final = evaluate(
         policy,
         experiment.env_id,
         experiment.final_eval_limit,
-        agent.time_aware,
+        experiment.time_aware,
         experiment.eval_episodes,
         member.seed,
         experiment.gamma,
@@ -124,7 +120,7 @@ def _final(ppo, m, policy, experiment, agent, member: Member, curve, seconds) ->
     resolved = dataclasses.asdict(ppo.config)
     result: dict[str, Any] = {
         "env": experiment.env_id,
-        "agent": agent.name,
+        "agent": experiment.switches.name,
         "seed": member.seed,
         "config": resolved,
         "metrics": metrics,
@@ -135,7 +131,7 @@ def _final(ppo, m, policy, experiment, agent, member: Member, curve, seconds) ->
         path = save_checkpoint(
             member.checkpoint_path,
             config=resolved,
-            agent=agent.name,
+            agent=experiment.switches.name,
             seed=member.seed,
             policy=policy,
             training_state=ppo.member_state(m),
@@ -145,14 +141,12 @@ def _final(ppo, m, policy, experiment, agent, member: Member, curve, seconds) ->
     return result
 
 
-def curve_point(
-    ppo, m: int, policy, experiment: PPOExperiment, agent: AgentSwitches, seed: int, stats
-) -> dict:
+def curve_point(ppo, m: int, policy, experiment: PPOExperiment, seed: int, stats) -> dict:
     evaluation = evaluate(
         policy,
         experiment.env_id,
         experiment.curve_eval_limit,
-        agent.time_aware,
+        experiment.time_aware,
         experiment.curve_eval_episodes,
         seed,
         experiment.gamma,

@@ -5,40 +5,17 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from tl_core import describe
-from tl_core.agents.qlearning import QLearningConfig, VectorQLearning
+from tl_core.agents.qlearning import VectorQLearning
 from tl_core.envs.tabular import TabularEnv, TabularModel
 from tl_core.presets import PresetError, TabularExperiment
 
 CURVE_POINTS = 20
-
-
-@dataclass(frozen=True)
-class AgentSwitches:
-    """The paper's two independent switches; both off is the standard agent."""
-
-    time_aware: bool = False
-    peb: bool = False
-
-    @property
-    def name(self) -> str:
-        parts = [p for p, on in (("ta", self.time_aware), ("peb", self.peb)) if on]
-        return "+".join(parts) or "standard"
-
-    @classmethod
-    def parse(cls, name: str) -> AgentSwitches:
-        parts = set(name.lower().split("+"))
-        if name.lower() == "standard":
-            return cls()
-        if not parts or not parts <= {"ta", "peb"}:
-            raise PresetError(f"unknown agent {name!r}; use standard, ta, peb or ta+peb")
-        return cls(time_aware="ta" in parts, peb="peb" in parts)
 
 
 def tabular_model(env_id: str, env_kwargs: dict[str, Any] | None = None) -> TabularModel:
@@ -54,29 +31,20 @@ def tabular_model(env_id: str, env_kwargs: dict[str, Any] | None = None) -> Tabu
     return base.model
 
 
-def with_switches(config, agent: AgentSwitches):
-    """The experiment with the agent's TA and PEB switches set: the fully resolved config."""
-    return dataclasses.replace(config, time_aware=agent.time_aware, peb=agent.peb)
-
-
-def q_learning_config(config: TabularExperiment, agent: AgentSwitches) -> QLearningConfig:
-    return with_switches(config, agent)
-
-
 Progress = Callable[[VectorQLearning, dict[str, Any]], None]
 
 
 def train_tabular_seeds(
     config: TabularExperiment,
-    agent: AgentSwitches,
     seeds: Sequence[int],
     on_progress: Progress | None = None,
 ) -> list[dict[str, Any]]:
-    """Train every seed at once. One result per seed: its final table `q` (Q[tau, s, a] for a
-    time-aware agent, Q[s, a] otherwise), `metrics` and `curve` (a list of points).
-    `on_progress(learner, point)` runs after each curve point; `point` has the seeds' values."""
+    """Train every seed of `config` (its switches set, `Switches.apply`) at once. One result
+    per seed: its final table `q` (Q[tau, s, a] for a time-aware agent, Q[s, a] otherwise),
+    `metrics` and `curve` (a list of points). `on_progress(learner, point)` runs after each
+    curve point; `point` has the seeds' values."""
     model = tabular_model(config.env_id, dict(config.env_kwargs))
-    learner = VectorQLearning(model, q_learning_config(config, agent), seeds)
+    learner = VectorQLearning(model, config, seeds)
     every = config.eval_every or max(1, config.steps // CURVE_POINTS)
     curves: list[list[dict[str, Any]]] = [[] for _ in seeds]
     started = time.perf_counter()
@@ -98,7 +66,7 @@ def train_tabular_seeds(
                 {"step": done, "total_steps": config.steps, "points": [c[-1] for c in curves]},
             )
     seconds = time.perf_counter() - started
-    tables = learner.q if agent.time_aware else learner.q[:, 0]
+    tables = learner.q if config.time_aware else learner.q[:, 0]
     returns = learner.evaluate_greedy()
     per_seed_updates = learner.updates // len(learner.seeds)
     return [
@@ -119,14 +87,13 @@ def train_tabular_seeds(
 
 def train_tabular(
     config: TabularExperiment,
-    agent: AgentSwitches,
     seeds: Sequence[int],
     on_progress: Progress | None = None,
 ) -> dict[str, Any]:
     """Train every seed at once and report them together (the shape `tl train` prints)."""
     started = time.perf_counter()
-    runs = train_tabular_seeds(config, agent, seeds, on_progress)
-    result = combine_tabular(config, agent, runs)
+    runs = train_tabular_seeds(config, seeds, on_progress)
+    result = combine_tabular(config, runs)
     seconds = time.perf_counter() - started
     result["metrics"]["seconds"] = round(seconds, 4)
     updates = sum(run["metrics"]["updates"] for run in runs)
@@ -142,9 +109,7 @@ def _stderr(values) -> float:
     return float(values.std(ddof=1) / np.sqrt(len(values)))
 
 
-def combine_tabular(
-    config: TabularExperiment, agent: AgentSwitches, runs: list[dict[str, Any]]
-) -> dict[str, Any]:
+def combine_tabular(config: TabularExperiment, runs: list[dict[str, Any]]) -> dict[str, Any]:
     """Several seeds' results in one: tables and greedy values averaged over seeds, the
     learning curve as mean and standard error; `tl solve`'s keys for the tables."""
     model = tabular_model(config.env_id, dict(config.env_kwargs))
@@ -160,9 +125,9 @@ def combine_tabular(
         curve["training_return"].append(float(np.mean(training)) if training else None)
     result: dict[str, Any] = {
         "env": config.env_id,
-        "agent": agent.name,
+        "agent": config.switches.name,
         "seeds": [run["seed"] for run in runs],
-        "config": dataclasses.asdict(with_switches(config, agent)),
+        "config": dataclasses.asdict(config),
         "metrics": {
             "return": float(np.mean(returns)),
             "return_stderr": _stderr(returns),
@@ -172,9 +137,9 @@ def combine_tabular(
         "curve": curve,
     }
     result.update(
-        describe.describe_tables(model, tables.mean(0), agent.time_aware, tables.max(-1).mean(0))
+        describe.describe_tables(model, tables.mean(0), config.time_aware, tables.max(-1).mean(0))
     )
     if config.env_id == "tl/LastMoment-v0":
-        p = np.mean([describe.greedy_p_jump(table, agent.time_aware) for table in tables], 0)
+        p = np.mean([describe.greedy_p_jump(table, config.time_aware) for table in tables], 0)
         result["p_jump_by_remaining"] = describe.last_moment_p_jump(config.time_limit, p)
     return result

@@ -13,13 +13,12 @@ import contextlib
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from app.binding import BoundRun, RunBinding
 from tl_core.presets import PresetError, get_preset, resolve
 from tl_core.runs import specs_for
-from tl_core.train_tabular import AgentSwitches
+from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
 
 if TYPE_CHECKING:
     from app.session import ClientSession
@@ -28,22 +27,6 @@ TA_LABEL = "Time-aware (TA)"
 PEB_LABEL = "Partial-episode bootstrapping (PEB)"
 REDRAW_HZ = 4.0
 SETTLE_SECONDS = 0.3  # a dragged slider settles before runs are requested
-
-
-@dataclass(frozen=True)
-class Variant:
-    label: str
-    agent: AgentSwitches
-
-
-STANDARD = Variant("Standard", AgentSwitches())
-TIME_AWARE = Variant("TA", AgentSwitches(time_aware=True))
-PARTIAL_EPISODE = Variant("PEB", AgentSwitches(peb=True))
-
-
-def variant_of(agent: AgentSwitches) -> Variant:
-    names = {"standard": "Standard", "ta": "TA", "peb": "PEB", "ta+peb": "TA+PEB"}
-    return Variant(names[agent.name], agent)
 
 
 class Throttle:
@@ -82,8 +65,8 @@ class View:
     title: ClassVar[str]
     summary: ClassVar[str] = ""
     preset: ClassVar[str]
-    compare_variants: ClassVar[tuple[Variant, ...]] = (STANDARD, TIME_AWARE, PARTIAL_EPISODE)
-    default_agent: ClassVar[AgentSwitches] = AgentSwitches()
+    compare_variants: ClassVar[tuple[Switches, ...]] = (STANDARD, TIME_AWARE, PEB)
+    default_agent: ClassVar[Switches] = STANDARD
     default_compare: ClassVar[bool] = True
     time_limit_range: ClassVar[tuple[int, int] | None] = None
     gamma_control: ClassVar[bool] = True
@@ -158,10 +141,10 @@ class View:
 
     # -- settings -> runs -----------------------------------------------------------------------
 
-    def variants(self) -> list[Variant]:
+    def variants(self) -> list[Switches]:
         if self.compare_box.value:
             return list(self.compare_variants)
-        return [variant_of(AgentSwitches(bool(self.ta_box.value), bool(self.peb_box.value)))]
+        return [Switches(bool(self.ta_box.value), bool(self.peb_box.value))]
 
     def overrides(self) -> list[str]:
         """`--set` style overrides from the controls (a subclass may add its own)."""
@@ -195,7 +178,7 @@ class View:
         self.config = config
         seeds = self.seeds()
         return {
-            variant.label: specs_for(preset.name, preset.kind, config, variant.agent, seeds)
+            variant.label: specs_for(preset.name, preset.kind, config, variant, seeds)
             for variant in self.variants()
         }
 

@@ -13,8 +13,8 @@ import numpy as np
 
 from app.playback import PlayingCopy
 from app.views import view_title
-from app.views.base import PARTIAL_EPISODE, STANDARD
 from app.views.mujoco_view import Lane, MujocoView, mix, orbit
+from tl_core.time_limits import PEB, STANDARD
 
 ARENA_GAP = 2.4  # metres between the arenas' centres (the walls span 1.8 m)
 PLATE_SIZE = 2.1
@@ -28,7 +28,7 @@ class CubePusherView(MujocoView):
     id = "cube-pusher"
     title = view_title("cube-pusher")
     preset = "cube-pusher-peb"
-    compare_variants = (PARTIAL_EPISODE, STANDARD)
+    compare_variants = (PEB, STANDARD)
     default_compare = True
     lane_step = (ARENA_GAP, 0.0, 0.0)
     tint = 0.0  # the ball, cube and target keep their colours; the plate says which agent

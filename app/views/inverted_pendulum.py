@@ -13,8 +13,8 @@ import numpy as np
 
 from app.playback import PlayingCopy
 from app.views import view_title
-from app.views.base import STANDARD, TIME_AWARE
 from app.views.mujoco_view import Lane, MujocoView, mix, orbit, variant_color
+from tl_core.time_limits import STANDARD, TIME_AWARE
 
 PLOT_HZ = 2.0
 RAIL_GAP = 2.8  # metres between the copies (the rail is 2 m long)

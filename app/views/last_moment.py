@@ -18,10 +18,11 @@ import plotly.graph_objects as go
 
 from app.colors import VARIANT_COLORS
 from app.views import view_title
-from app.views.base import STANDARD, TIME_AWARE, View
+from app.views.base import View
 from tl_core import exact
 from tl_core.describe import greedy_p_jump
 from tl_core.envs.last_moment import JUMP, STATE_A, STATE_B, last_moment_model
+from tl_core.time_limits import STANDARD, TIME_AWARE
 
 STEP_SECONDS = 0.6
 FRAME_SECONDS = 0.05
@@ -338,7 +339,7 @@ class LastMomentView(View):
     def _agent_of(self, label: str):
         for variant in self.variants():
             if variant.label == label:
-                return variant.agent
+                return variant
         return None
 
     def tables(self, label: str) -> list[tuple[int, np.ndarray]]:
@@ -354,7 +355,7 @@ class LastMomentView(View):
         limit, gamma = int(self.config.time_limit), float(self.config.gamma)
         curves, key = [], [limit, gamma]
         for variant in self.variants():
-            label, agent = variant.label, variant.agent
+            label, agent = variant.label, variant
             tables = [table for _, table in self.tables(label)]
             learned = learned_p_jump(tables, agent.time_aware, limit) if tables else None
             correct = exact_p_jump(exact_kind(agent.time_aware, agent.peb), limit, gamma)

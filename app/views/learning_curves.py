@@ -23,9 +23,10 @@ from plotly.subplots import make_subplots
 
 from app.colors import VARIANT_COLORS, value_colors
 from app.views import view_title
-from app.views.base import PARTIAL_EPISODE, STANDARD, TIME_AWARE, Variant, View
+from app.views.base import View
 from tl_core.presets import get_preset, resolve
 from tl_core.runs import specs_for
+from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
 
 FIGURE_HZ = 2.0  # each assignment resends the whole figure to the browser
 SEED_WORD = {True: "seed", False: "seeds"}
@@ -38,7 +39,7 @@ SEED_WORD = {True: "seed", False: "seeds"}
 class CurveExperiment:
     title: str
     preset: str
-    variants: tuple[Variant, ...]
+    variants: tuple[Switches, ...]
     y_key: str  # the curve point's field on the y axis
     y_title: Callable[[Any], str]  # from the resolved config
     note: str
@@ -75,7 +76,7 @@ EXPERIMENTS = (
     CurveExperiment(
         "Two-Goal Gridworld",
         "two-goal-gridworld",
-        (STANDARD, TIME_AWARE, PARTIAL_EPISODE),
+        (STANDARD, TIME_AWARE, PEB),
         "return",
         _exact_greedy,
         "**What to look at:** under T=3 the time-aware agent's greedy policy is the best "
@@ -86,7 +87,7 @@ EXPERIMENTS = (
     CurveExperiment(
         "Queue of Cars (tabular)",
         "queue-of-cars-tabular",
-        (STANDARD, TIME_AWARE, PARTIAL_EPISODE),
+        (STANDARD, TIME_AWARE, PEB),
         "return",
         _exact_greedy,
         "**What to look at:** only the time-aware agent can take the dangerous action when "
@@ -96,7 +97,7 @@ EXPERIMENTS = (
     CurveExperiment(
         "Fig. 7: experience replay",
         "difficult-gridworld-replay",
-        (STANDARD, PARTIAL_EPISODE),
+        (STANDARD, PEB),
         "return",
         lambda config: "greedy policy's return (exact)",
         "**What to look at:** without PEB, larger buffers learn slower (their old transitions "
@@ -128,7 +129,7 @@ EXPERIMENTS = (
     CurveExperiment(
         "Fig. 6: Hopper PEB",
         "hopper-peb",
-        (PARTIAL_EPISODE, STANDARD),
+        (PEB, STANDARD),
         "discounted_return",
         _discounted_return,
         FIG6_NOTE.format(T=200),
@@ -136,7 +137,7 @@ EXPERIMENTS = (
     CurveExperiment(
         "Fig. 6: Walker PEB",
         "walker-peb",
-        (PARTIAL_EPISODE, STANDARD),
+        (PEB, STANDARD),
         "discounted_return",
         _discounted_return,
         FIG6_NOTE.format(T=300),
@@ -144,7 +145,7 @@ EXPERIMENTS = (
     CurveExperiment(
         "Fig. 6: Cube pusher PEB",
         "cube-pusher-peb",
-        (PARTIAL_EPISODE, STANDARD),
+        (PEB, STANDARD),
         "return",  # the preset's metric is "targets": the curve's "return" holds it
         _targets,
         "**What to look at:** targets reached per 1000 steps, trained on 50-step episodes. "
@@ -461,7 +462,7 @@ class LearningCurvesView(View):
         sweep = get_preset(self.preset).sweep
         return sweep if self.experiment.sweep_label and sweep is not None else None
 
-    def sweep_group(self, variant: Variant, value: Any) -> str:
+    def sweep_group(self, variant: Switches, value: Any) -> str:
         return f"{variant.label}, {self.experiment.sweep_label} {value}"
 
     def specs(self) -> dict[str, list]:
@@ -475,7 +476,7 @@ class LearningCurvesView(View):
             for value in values:
                 config, _ = resolve(preset, [*overrides, f"{key}={value}"])
                 groups[self.sweep_group(variant, value)] = specs_for(
-                    preset.name, preset.kind, config, variant.agent, seeds
+                    preset.name, preset.kind, config, variant, seeds
                 )
         self.config = config
         return groups

@@ -295,7 +295,7 @@ class MujocoView(View):
     def on_settings(self) -> None:
         variants = self.variants()
         layout = (
-            tuple((v.label, v.agent.time_aware) for v in variants),
+            tuple((v.label, v.time_aware) for v in variants),
             self.config.env_id,
             self.play_time_limit(),
             repr(sorted(self.config.env_kwargs.items())),

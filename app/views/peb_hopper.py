@@ -15,14 +15,14 @@ import numpy as np
 
 from app.playback import PlayingCopy
 from app.views import view_title
-from app.views.base import PARTIAL_EPISODE, STANDARD
 from app.views.mujoco_view import Lane, MujocoView, metres, orbit
+from tl_core.time_limits import PEB, STANDARD
 
 
 class PEBLocomotionView(MujocoView):
     """A locomotion task trained on partial episodes and played without a time limit."""
 
-    compare_variants = (PARTIAL_EPISODE, STANDARD)
+    compare_variants = (PEB, STANDARD)
     default_compare = True
     follow = True
     include_static = False

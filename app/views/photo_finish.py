@@ -19,8 +19,8 @@ import trimesh
 from app.mujoco_viser import MujocoScene
 from app.playback import PlayingCopy
 from app.views import view_title
-from app.views.base import STANDARD, TIME_AWARE
 from app.views.mujoco_view import Lane, MujocoView, metres, mix, orbit, paint
+from tl_core.time_limits import STANDARD, TIME_AWARE
 
 GHOST_OPACITY = 0.3
 REPLAY_SECONDS = 1.0

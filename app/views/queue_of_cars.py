@@ -21,10 +21,11 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from app.views import view_title
-from app.views.base import STANDARD, TIME_AWARE, View
+from app.views.base import View
 from tl_core import exact
 from tl_core.describe import queue_of_cars_p_dangerous
 from tl_core.envs.queue_of_cars import CRASHED, DANGEROUS, N_SLOTS, SAFE, queue_of_cars_model
+from tl_core.time_limits import STANDARD, TIME_AWARE
 
 LEARNERS = {"Tabular Q-learning": "queue-of-cars-tabular", "PPO (Fig. 3)": "queue-of-cars-ppo"}
 DEFAULT_LEARNER = "Tabular Q-learning"

@@ -20,6 +20,7 @@ from app.views import view_title
 from app.views.base import View
 from tl_core import exact
 from tl_core.envs.two_goal_gridworld import two_goal_model
+from tl_core.time_limits import Switches, remaining_steps
 
 ARROW = {"up": (0, 1), "down": (0, -1), "left": (-1, 0), "right": (1, 0)}
 GRID_GAP = 1.5
@@ -27,12 +28,12 @@ STEP_SECONDS = 0.6
 
 
 @functools.lru_cache(maxsize=32)
-def exact_tables(label: str, time_limit: int, gamma: float) -> np.ndarray:
+def exact_tables(switches: Switches, time_limit: int, gamma: float) -> np.ndarray:
     """Q[tau, s, a] (TA) or Q[s, a]: what each agent should converge to."""
     model = two_goal_model()
-    if label.startswith("TA"):
+    if switches.time_aware:
         return exact.backward_induction(model, time_limit, gamma)
-    if label == "PEB":
+    if switches.peb:
         return exact.value_iteration(model, min(gamma, 0.999))
     return exact.time_unaware_fixed_point(model, exact.uniform_policy(model), time_limit, gamma)
 
@@ -164,7 +165,7 @@ class TwoGoalView(View):
         for control in (self.remaining, self.exact_box):
             control.on_update(lambda _event: self._redraw())
         self.model = two_goal_model()
-        self.grids: dict[str, GridDrawing] = {}
+        self.grids: dict[Switches, GridDrawing] = {}
         self._rng = np.random.default_rng(0)
         self._animation = threading.Event()
         self._player = threading.Thread(target=self._play, daemon=True)
@@ -172,18 +173,18 @@ class TwoGoalView(View):
 
     def on_settings(self) -> None:
         with self.lock:
-            labels = [variant.label for variant in self.variants()]
-            if list(self.grids) != labels:  # a new layout: grids are placed by their order
+            variants = self.variants()
+            if list(self.grids) != variants:  # a new layout: grids are placed by their order
                 for grid in self.grids.values():
                     grid.remove()
                 self.grids = {}
             width = self.model.grid_shape[1] + GRID_GAP
-            for index, label in enumerate(labels):
-                if label not in self.grids:
-                    self.grids[label] = GridDrawing(
-                        self.scene, f"{self.root}/{label}", self.model, (index * width, 0.0)
+            for index, variant in enumerate(variants):
+                if variant not in self.grids:
+                    self.grids[variant] = GridDrawing(
+                        self.scene, f"{self.root}/{variant.label}", self.model, (index * width, 0.0)
                     )
-                    self.grids[label].agent.visible = self.visible
+                    self.grids[variant].agent.visible = self.visible
             limit = int(self.config.time_limit)
             self.remaining.max = limit
             if self.remaining.value > limit:
@@ -201,17 +202,17 @@ class TwoGoalView(View):
     def redraw(self) -> None:
         limit, gamma = int(self.config.time_limit), float(self.config.gamma)
         tau = int(min(self.remaining.value, limit))
-        for label, grid in self.grids.items():
-            q = self.tables(label)
-            time_aware = label.startswith("TA")
-            title = f"{label} (remaining time {tau})" if time_aware else label
+        for switches, grid in self.grids.items():
+            q = self.tables(switches.label)
+            time_aware = switches.time_aware
+            title = f"{switches.label} (remaining time {tau})" if time_aware else switches.label
             if q is not None and time_aware:
                 q = q[tau]
             values = None if q is None else q.max(-1)
             policy = None if q is None else [self.model.action_names[a] for a in q.argmax(-1)]
             exact_values = None
             if self.exact_box.value:
-                solution = exact_tables(label, limit, gamma)
+                solution = exact_tables(switches, limit, gamma)
                 exact_values = (solution[tau] if time_aware else solution).max(-1)
             grid.paint(title, values, policy, exact_values)
 
@@ -224,19 +225,19 @@ class TwoGoalView(View):
             if not (self.visible and self.play_box.value):
                 continue
             with self.lock:
-                for label, grid in self.grids.items():
-                    self._step_agent(label, grid)
+                for switches, grid in self.grids.items():
+                    self._step_agent(switches, grid)
 
-    def _step_agent(self, label: str, grid: GridDrawing) -> None:
+    def _step_agent(self, switches: Switches, grid: GridDrawing) -> None:
         model, limit = self.model, int(self.config.time_limit)
-        q = self.tables(label)
+        q = self.tables(switches.label)
         if q is None:
             return
         if grid.elapsed >= limit or model.terminal[grid.state]:
             starts = np.flatnonzero(model.start)
             grid.state, grid.elapsed = int(self._rng.choice(starts)), 0
         else:
-            table = q[limit - grid.elapsed] if label.startswith("TA") else q
+            table = q[remaining_steps(grid.elapsed, limit)] if switches.time_aware else q
             action = int(table[grid.state].argmax())
             grid.state = int(model.transitions[grid.state, action].argmax())
             grid.elapsed += 1

@@ -7,7 +7,7 @@ eps 1e-5, 10 epochs of minibatches of 64, gamma 0.99, lambda 0.95, clip 0.2, two
 layers for separate policy and value networks, no entropy bonus, gradient norm 0.5.
 Observations are normalised by running statistics (`tl_core.agents.normalization`).
 
-- TA: the remaining-time feature is appended to the observation (`tl_core.vector_envs`,
+- TA: the remaining-time feature is appended to the observation (`tl_core.envs.vector`,
   with `tl_core.time_limits.remaining_time_feature`, the rule the tabular agents use).
 - PEB: at a time-limit truncation GAE bootstraps from V(final observation), at a termination
   from 0 (`tl_core.time_limits.gae_advantages`, section 3.1).
@@ -35,8 +35,8 @@ from tl_core.agents.networks import numpy_mlp
 from tl_core.agents.normalization import GroupNormalizer
 from tl_core.agents.policy import LOG_2PI, ActionSpec, ActorCritic, GroupActor, NumpyActorCritic
 from tl_core.agents.ppo_config import PPOConfig
+from tl_core.envs.vector import GroupEnvs
 from tl_core.time_limits import gae_advantages
-from tl_core.vector_envs import GroupEnvs
 
 ADAM_EPS = 1e-5  # OpenAI Baselines' PPO2 (torch's default is 1e-8)
 

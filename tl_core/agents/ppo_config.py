@@ -6,11 +6,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from tl_core.time_limits import SwitchedConfig
+
 ENV_BACKENDS = ("auto", "envpool", "gymnasium")
 
 
 @dataclass(frozen=True)
-class PPOConfig:
+class PPOConfig(SwitchedConfig):
     env_id: str
     time_limit: int
     time_aware: bool = False
@@ -29,7 +31,7 @@ class PPOConfig:
     hidden_sizes: tuple[int, ...] = (64, 64)
     normalize_observations: bool = True
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
-    # what steps the environments (`tl_core.vector_envs`): "auto" is EnvPool where it has the
+    # what steps the environments (`tl_core.envs.vector`): "auto" is EnvPool where it has the
     # task, else Gymnasium; a run's stored config says which one ran
     env_backend: str = "auto"
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from tl_core import exact
 from tl_core.envs.tabular import TabularModel
-from tl_core.time_limits import remaining_steps, td_target
+from tl_core.time_limits import SwitchedConfig, remaining_steps, td_target
 
 RANDOM_CHUNK = 512
 # Bounds that keep a mistyped setting from eating the machine's memory (a classroom server
@@ -35,7 +35,7 @@ MAX_TABLE_ENTRIES = 200_000_000
 
 
 @dataclass(frozen=True)
-class QLearningConfig:
+class QLearningConfig(SwitchedConfig):
     time_limit: int
     gamma: float
     time_aware: bool = False

@@ -18,10 +18,10 @@ from plotly.subplots import make_subplots
 from tl_core import exact
 from tl_core.presets import get_preset, resolve
 from tl_core.runs.spec import RunSpec, specs_for
-from tl_core.train_tabular import AgentSwitches
+from tl_core.time_limits import ALL_SWITCHES, Switches
 
-COLORS = {"standard": "#d67828", "ta": "#1a73e6", "peb": "#1a991a", "ta+peb": "#783cb4"}
-NAMES = {"standard": "Standard", "ta": "TA", "peb": "PEB", "ta+peb": "TA+PEB"}
+COLORS = {s.name: s.hex_color for s in ALL_SWITCHES}
+NAMES = {s.name: s.label for s in ALL_SWITCHES}
 
 
 @dataclass
@@ -69,7 +69,7 @@ class Context:
         return [
             spec
             for agent in agents
-            for spec in specs_for(preset, kind, config, AgentSwitches.parse(agent), seeds)
+            for spec in specs_for(preset, kind, config, Switches.parse(agent), seeds)
         ]
 
     def run(self, spec: RunSpec) -> dict[str, Any]:
@@ -384,7 +384,7 @@ class QueueOfCars:
 
     def build(self, ctx: Context, specs: list[RunSpec]) -> FigureResult:
         from tl_core.describe import queue_of_cars_p_dangerous
-        from tl_core.static import queue_of_cars_agreement
+        from tl_core.shipped import queue_of_cars_agreement
 
         config = specs[0].config
         limit = int(config["time_limit"])
@@ -556,7 +556,7 @@ class MujocoTA:
 def _shipped_curves() -> dict[str, list[dict[str, Any]]]:
     import json
 
-    from tl_core.static import STATIC_DIR, load_manifest
+    from tl_core.shipped import STATIC_DIR, load_manifest
 
     out = {}
     for entry in load_manifest()["artifacts"]:
@@ -576,7 +576,7 @@ class InvertedPendulumValues:
         return ctx.specs("inverted-pendulum-values", ["ta", "standard"], self.seeds)
 
     def build(self, ctx: Context, specs: list[RunSpec]) -> FigureResult:
-        from tl_core.env_factory import make_env
+        from tl_core.envs.factory import make_env
 
         config = specs[0].config
         limit, gamma = int(config["time_limit"]), float(config["gamma"])
@@ -667,7 +667,7 @@ class PhotoFinish:
     def build(self, ctx: Context, specs: list[RunSpec]) -> FigureResult:
         import mujoco
 
-        from tl_core.env_factory import make_env
+        from tl_core.envs.factory import make_env
 
         config = specs[0].config
         limit = int(config["time_limit"])

@@ -23,7 +23,7 @@ def reproduce(
     show_progress: bool = True,
 ) -> tuple[Path, list[FigureResult]]:
     from tl_core.runs.progress import ProgressDisplay
-    from tl_core.static import code_version, import_into
+    from tl_core.shipped import code_version, import_into
 
     import_into(manager.store)  # the shipped checkpoints are finished runs too
     figures = [FIGURES[name]() for name in names]

@@ -45,15 +45,16 @@ class RunSpec:
         return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-def specs_for(preset_name: str, kind: str, config, agent, seeds) -> list[RunSpec]:
-    """One spec per seed, for an experiment dataclass and `AgentSwitches`. A PPO config's
-    `env_backend` "auto" becomes the backend that will step it here (the numbers differ)."""
-    config = dataclasses.replace(config, time_aware=agent.time_aware, peb=agent.peb)
+def specs_for(preset_name: str, kind: str, config, switches, seeds) -> list[RunSpec]:
+    """One spec per seed, for an experiment dataclass and its `Switches` (set here, once).
+    A PPO config's `env_backend` "auto" becomes the backend that will step it here (the
+    numbers differ)."""
+    config = switches.apply(config)
     if kind == "ppo" and config.env_backend == "auto":
-        from tl_core.vector_envs import resolve_backend
+        from tl_core.envs.vector import resolve_backend
 
         backend = resolve_backend("auto", config.env_id, config.env_kwargs)
         config = dataclasses.replace(config, env_backend=backend)
     resolved = dataclasses.asdict(config)
     normalised = json.loads(json.dumps(resolved, default=list))  # tuples as lists, as stored
-    return [RunSpec(preset_name, kind, agent.name, int(seed), normalised) for seed in seeds]
+    return [RunSpec(preset_name, kind, switches.name, int(seed), normalised) for seed in seeds]

@@ -80,17 +80,16 @@ def execute_task(
 
 
 def _tabular(task: dict[str, Any], emit: Emit, should_stop: Callable[[], bool]) -> None:
-    from tl_core.train_tabular import AgentSwitches, train_tabular_seeds
+    from tl_core.train_tabular import train_tabular_seeds
 
     config = experiment_from_config("tabular", task["config"])
-    agent = AgentSwitches(config.time_aware, config.peb)
     runs = task["runs"]
     seeds = [run["seed"] for run in runs]
 
     def on_progress(learner, point):
         if should_stop():
             raise Cancelled
-        tables = learner.q if agent.time_aware else learner.q[:, 0]
+        tables = learner.q if config.time_aware else learner.q[:, 0]
         for i, run in enumerate(runs):
             step = point["step"]
             emit(
@@ -118,7 +117,7 @@ def _tabular(task: dict[str, Any], emit: Emit, should_stop: Callable[[], bool]) 
                 }
             )
 
-    results = train_tabular_seeds(config, agent, seeds, on_progress)
+    results = train_tabular_seeds(config, seeds, on_progress)
     for run, result in zip(runs, results, strict=True):
         step = result["metrics"]["steps"]
         emit(
@@ -137,10 +136,8 @@ def _ppo(
 ) -> None:
     from tl_core.checkpoints import save_checkpoint
     from tl_core.train_ppo import train_ppo_group
-    from tl_core.train_tabular import AgentSwitches
 
     config = experiment_from_config("ppo", task["config"])
-    agent = AgentSwitches(config.time_aware, config.peb)
     runs = task["runs"]
     stopped: set[int] = set()
 
@@ -153,7 +150,7 @@ def _ppo(
         path = save_checkpoint(
             Path(run["checkpoint_dir"]) / f"step{step}.pt",
             config=task["config"],
-            agent=agent.name,
+            agent=config.switches.name,
             seed=run["seed"],
             policy=policy,
             training_state=ppo.member_state(m),
@@ -189,7 +186,7 @@ def _ppo(
 
     members = [_member(task, run) for run in runs]
     results = train_ppo_group(
-        config, agent, members, on_progress, on_update, members_to_stop, on_member_failed
+        config, members, on_progress, on_update, members_to_stop, on_member_failed
     )
     for run, result in zip(runs, results, strict=True):
         if result is not None:  # None: stopped on its own, and already reported cancelled

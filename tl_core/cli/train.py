@@ -5,86 +5,21 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 from typing import Any
 
 import numpy as np
 
-from tl_core.cli_format import format_eval, format_ppo, format_result, format_sweep
+from tl_core.cli.common import (
+    RunFailed,
+    UsageError,
+    group_size_of,
+    open_manager,
+    parse_agent,
+    task_count,
+)
+from tl_core.cli.format import format_eval, format_ppo, format_result, format_sweep
 from tl_core.presets import Preset, PresetError, get_preset, resolve
-from tl_core.runs.manager import DEFAULT_GROUP_SIZE
-from tl_core.train_tabular import AgentSwitches
-
-
-class UsageError(Exception):
-    """Bad input from the user: reported in one line, exit code 2."""
-
-
-class RunFailed(Exception):
-    """A run ended failed or cancelled: reported, exit code 1."""
-
-
-def add_store_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--store", help="the run store (default: runs.sqlite in the data dir)")
-
-
-MAX_GROUP_SIZE = 1024
-
-
-def add_executor_options(parser: argparse.ArgumentParser, groups: bool = True) -> None:
-    parser.add_argument("--executor", choices=("local", "ray"), default="local")
-    parser.add_argument("--ray-address", help="join this Ray cluster (default: start one)")
-    parser.add_argument("--workers", type=int, help="worker processes (default: one per core)")
-    parser.add_argument("--force", action="store_true", help="retrain even if stored")
-    if groups:
-        parser.add_argument(
-            "--group-size",
-            type=int,
-            help="PPO seeds trained together in one process (default: "
-            f"{DEFAULT_GROUP_SIZE}); the numbers are each seed's alone",
-        )
-
-
-def group_size_of(args: argparse.Namespace) -> int:
-    size = getattr(args, "group_size", None)
-    if size is None:
-        return DEFAULT_GROUP_SIZE
-    if size < 1:
-        raise UsageError(f"--group-size must be at least 1, got {size}")
-    if size > MAX_GROUP_SIZE:
-        raise UsageError(f"--group-size must be at most {MAX_GROUP_SIZE}, got {size}")
-    return size
-
-
-def task_count(preset: Preset, configs: int, seeds: int, group_size: int) -> int:
-    """The tasks the manager makes of `configs` x `seeds` new runs: a tabular config's seeds
-    share one, a PPO config's seeds one per group."""
-    per_config = 1 if preset.kind == "tabular" else math.ceil(seeds / group_size)
-    return configs * per_config
-
-
-def open_manager(args: argparse.Namespace, tasks: int = 1):
-    """A run manager for the command; with local workers, no more of them than `tasks`."""
-    from tl_core.runs import RunManager
-
-    workers = args.workers
-    if workers is not None and workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {workers}")
-    group_size = group_size_of(args)
-    if workers is None and args.executor == "local":
-        import os
-
-        workers = max(1, min(os.cpu_count() or 1, tasks))
-    try:
-        return RunManager(
-            args.store,
-            executor=args.executor,
-            workers=workers,
-            ray_address=args.ray_address,
-            group_size=group_size,
-        )
-    except RuntimeError as error:  # StoreError, or Ray missing
-        raise UsageError(str(error)) from None
+from tl_core.time_limits import Switches
 
 
 def train_preset(args: argparse.Namespace) -> Preset:
@@ -133,7 +68,7 @@ def choose_seeds(default: tuple[int, ...], count: int | None, explicit: list[int
 
 def check_runnable(preset: Preset, config, seeds: int) -> None:
     """Build what a run needs once here, so a bad setting is a usage error, not a failed run."""
-    from tl_core.env_factory import EnvError, make_env
+    from tl_core.envs.factory import EnvError, make_env
 
     if preset.kind != "ppo":
         from tl_core.agents.qlearning import check_table_size
@@ -153,7 +88,7 @@ def check_runnable(preset: Preset, config, seeds: int) -> None:
 
 
 def run_and_collect(
-    manager, preset: Preset, config, agent: AgentSwitches, seeds, force: bool, quiet: bool = False
+    manager, preset: Preset, config, agent: Switches, seeds, force: bool, quiet: bool = False
 ) -> dict[str, Any]:
     """Submit (or reuse) one run per seed, show progress, and report them together."""
     from tl_core.runs import specs_for
@@ -200,7 +135,7 @@ def collect_tabular(manager, preset, config, agent, run_ids) -> dict[str, Any]:
                 "curve": manager.curve(run_id),
             }
         )
-    return {"preset": preset.name, **combine_tabular(config, agent, runs)}
+    return {"preset": preset.name, **combine_tabular(agent.apply(config), runs)}
 
 
 def collect_ppo(manager, preset, config, agent, run_ids) -> dict[str, Any]:
@@ -229,9 +164,7 @@ def collect_ppo(manager, preset, config, agent, run_ids) -> dict[str, Any]:
         "discounted_return": float(np.mean([r["metrics"]["discounted_return"] for r in runs])),
         "length": float(np.mean([run["metrics"]["length"] for run in runs])),
     }
-    resolved = dataclasses.asdict(
-        dataclasses.replace(config, time_aware=agent.time_aware, peb=agent.peb)
-    )
+    resolved = dataclasses.asdict(agent.apply(config))
     return {
         "preset": preset.name,
         "env": config.env_id,
@@ -247,7 +180,7 @@ def collect_ppo(manager, preset, config, agent, run_ids) -> dict[str, Any]:
 def cmd_train(args: argparse.Namespace, emit) -> int:
     group_size = group_size_of(args)
     preset = train_preset(args)
-    agent = AgentSwitches.parse(args.agent)
+    agent = parse_agent(args.agent)
     config, sweep = resolve(preset, assignments_of(args))
     seeds = choose_seeds(preset.seeds, args.seeds, args.seed_list)
     check_runnable(preset, config, len(seeds))
@@ -296,7 +229,7 @@ def cmd_sweep(args: argparse.Namespace, emit) -> int:
 
     group_size = group_size_of(args)
     preset = get_preset(args.preset)
-    agents = [AgentSwitches.parse(name) for name in args.agents.split(",") if name.strip()]
+    agents = [parse_agent(name) for name in args.agents.split(",") if name.strip()]
     if not agents:
         raise UsageError("--agents is empty")
     config, sweep = resolve(preset, assignments_of(args))
@@ -357,7 +290,7 @@ def cmd_sweep(args: argparse.Namespace, emit) -> int:
 
 def cmd_eval(args: argparse.Namespace, emit) -> int:
     from tl_core.checkpoints import CheckpointError, load_checkpoint
-    from tl_core.env_factory import EnvError
+    from tl_core.envs.factory import EnvError
     from tl_core.evaluation import evaluate
 
     if args.episodes < 1:

@@ -3,7 +3,7 @@
 `make_env` applies, in order: Gymnasium's `TimeLimit` (through `max_episode_steps`), a one-hot
 encoding for Discrete observations, and for a time-aware agent the remaining-time feature
 (`tl_core.time_limits.RemainingTimeObservation`, outside the `TimeLimit` it describes).
-A seed group's environments are stepped together by `tl_core.vector_envs.GroupEnvs`.
+A seed group's environments are stepped together by `tl_core.envs.vector.GroupEnvs`.
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ Two backends, the same contract:
 - `envpool`: EnvPool's C++ implementation of Gymnasium's v5 MuJoCo tasks (one worker
   thread), for the tasks in `ENVPOOL_TASKS`, whose agreement with Gymnasium's own
   `tests/test_envpool_alignment.py` checks. It runs near MuJoCo's physics rate.
-- `gymnasium`: Gymnasium's environments (`tl_core.env_factory.make_env`), stepped one after
+- `gymnasium`: Gymnasium's environments (`tl_core.envs.factory.make_env`), stepped one after
   another: every other task (our own environments among them) and machines without EnvPool.
 
 Episodes reset in the step that ends them: the observation returned is the next episode's
@@ -31,7 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 from tl_core.agents.ppo_config import ENV_BACKENDS as BACKENDS
-from tl_core.env_factory import make_env
+from tl_core.envs.factory import make_env
 from tl_core.time_limits import remaining_time_feature
 
 # Gymnasium's v5 tasks that EnvPool steps for us; tests/test_envpool_alignment.py checks each.

@@ -8,7 +8,7 @@ import io
 import json
 from typing import Any
 
-from tl_core.cli_train import RunFailed, UsageError
+from tl_core.cli.common import RunFailed, UsageError
 
 
 def _store(args: argparse.Namespace):
@@ -136,7 +136,7 @@ def runs_cancel(args, store, emit) -> int:
 
 def runs_resume(args, store, emit) -> int:
     from tl_core.checkpoints import CheckpointError
-    from tl_core.cli_train import open_manager
+    from tl_core.cli.common import open_manager
     from tl_core.runs import RunManagerError
 
     _run(store, args.run_id)
@@ -170,7 +170,7 @@ ACTIONS = {
 
 
 def add_runs_parser(commands, parser_class) -> None:
-    from tl_core.cli_train import add_executor_options, add_store_options
+    from tl_core.cli.common import add_executor_options, add_store_options
 
     runs = commands.add_parser("runs", help="the run store: list, show, export, delete, ...")
     actions = runs.add_subparsers(dest="action", required=True, parser_class=parser_class)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tl_core.cli_train import RunFailed, UsageError, add_executor_options, add_store_options
+from tl_core.cli.common import RunFailed, UsageError, add_executor_options, add_store_options
 
 
 def add_static_parser(commands, parser_class) -> None:
@@ -23,16 +23,16 @@ def add_static_parser(commands, parser_class) -> None:
 
 
 def cmd_static(args: argparse.Namespace, emit) -> int:
-    from tl_core import static
+    from tl_core import shipped
 
-    known = {a.name for a in static.ARTIFACTS} | {c.name for c in static.CURVE_SETS}
+    known = {a.name for a in shipped.ARTIFACTS} | {c.name for c in shipped.CURVE_SETS}
     unknown = [name for name in args.names if name not in known]
     if unknown:
         raise UsageError(f"unknown artifact {unknown[0]!r}; known: {', '.join(sorted(known))}")
     if args.action == "verify":
         try:
-            results = static.verify(quick=args.quick, names=args.names)
-        except static.StaticError as error:
+            results = shipped.verify(quick=args.quick, names=args.names)
+        except shipped.StaticError as error:
             raise UsageError(str(error)) from None
         lines = [
             f"{'ok  ' if r['ok'] else 'FAIL'} {r['name']:<28} {r['metric']}: measured "
@@ -43,14 +43,14 @@ def cmd_static(args: argparse.Namespace, emit) -> int:
         ]
         emit(results, "\n".join(lines) or "no checkpoints in static/")
         return 0 if results and all(r["ok"] for r in results) else 1
-    from tl_core.cli_train import open_manager
+    from tl_core.cli.common import open_manager
 
-    manager = open_manager(args, tasks=len(static.ARTIFACTS))
+    manager = open_manager(args, tasks=len(shipped.ARTIFACTS))
     try:
-        manifest = static.build(
+        manifest = shipped.build(
             manager, names=args.names, progress=lambda text: print(text, file=sys.stderr)
         )
-    except static.StaticError as error:
+    except shipped.StaticError as error:
         raise RunFailed(str(error)) from None
     finally:
         manager.close()

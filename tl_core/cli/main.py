@@ -12,18 +12,11 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
-from tl_core.cli_format import format_result
-from tl_core.cli_runs import add_runs_parser, cmd_runs
-from tl_core.cli_static import add_static_parser, cmd_static
-from tl_core.cli_train import (
-    RunFailed,
-    UsageError,
-    add_executor_options,
-    add_store_options,
-    cmd_eval,
-    cmd_sweep,
-    cmd_train,
-)
+from tl_core.cli.common import RunFailed, UsageError, add_executor_options, add_store_options
+from tl_core.cli.format import format_result
+from tl_core.cli.runs import add_runs_parser, cmd_runs
+from tl_core.cli.static import add_static_parser, cmd_static
+from tl_core.cli.train import cmd_eval, cmd_sweep, cmd_train
 from tl_core.presets import PRESETS, PresetError, parse_env_options
 from tl_core.runs.store import StoreError
 
@@ -221,7 +214,7 @@ def cmd_solve(args: argparse.Namespace, emit) -> int:
 def cmd_reproduce(args: argparse.Namespace, emit) -> int:
     from pathlib import Path
 
-    from tl_core.cli_train import open_manager
+    from tl_core.cli.common import open_manager
     from tl_core.reproduce import FIGURES
     from tl_core.reproduce.run import reproduce
 
@@ -287,7 +280,3 @@ COMMANDS = {
     "presets": cmd_presets,
     "demo": cmd_demo,
 }
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

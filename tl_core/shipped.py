@@ -24,6 +24,7 @@ import numpy as np
 
 import tl_core
 from tl_core.runs.spec import ALGORITHM_VERSIONS, RunSpec, specs_for
+from tl_core.time_limits import Switches
 
 STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
 MANIFEST_NAME = "MANIFEST.json"
@@ -175,12 +176,11 @@ class StaticError(RuntimeError):
 
 def artifact_spec(artifact: Artifact) -> RunSpec:
     from tl_core.presets import get_preset, resolve
-    from tl_core.train_tabular import AgentSwitches
 
     preset = get_preset(artifact.preset)
     config, _ = resolve(preset, list(artifact.overrides))
     [spec] = specs_for(
-        preset.name, preset.kind, config, AgentSwitches.parse(artifact.agent), [artifact.seed]
+        preset.name, preset.kind, config, Switches.parse(artifact.agent), [artifact.seed]
     )
     return spec
 
@@ -427,7 +427,6 @@ def build(
 
 def _curve_specs(curve_set: CurveSet) -> list[RunSpec]:
     from tl_core.presets import get_preset, resolve
-    from tl_core.train_tabular import AgentSwitches
 
     preset = get_preset(curve_set.preset)
     config, _ = resolve(preset, list(curve_set.overrides))
@@ -435,7 +434,7 @@ def _curve_specs(curve_set: CurveSet) -> list[RunSpec]:
         spec
         for agent in curve_set.agents
         for spec in specs_for(
-            preset.name, preset.kind, config, AgentSwitches.parse(agent), curve_set.seeds
+            preset.name, preset.kind, config, Switches.parse(agent), curve_set.seeds
         )
     ]
 

@@ -1,0 +1,3 @@
+from tl_core.cli.main import main
+
+raise SystemExit(main())
