@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -117,6 +117,11 @@ class RunBinding:
             else:
                 return
         self.on_change("status" if kind in FINAL_STATUSES or kind == "started" else kind)
+
+    def count_fresh(self, specs: Iterable[RunSpec]) -> int:
+        """How many of these runs have no stored or running run to reuse: binding them with
+        `start` starts them."""
+        return sum(self.manager.store.find_reusable(spec.key) is None for spec in specs)
 
     # -- what the view reads --------------------------------------------------------------------
 

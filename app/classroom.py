@@ -15,7 +15,7 @@ import urllib.parse
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from app.session import ClientSession
+    from app.host import ClassroomMember
 
 DEFAULT_STUDENT_QUOTA = 40  # new tabular runs per student browser
 
@@ -27,7 +27,7 @@ class Classroom:
         self.token = token or secrets.token_urlsafe(24)
         self.student_quota = student_quota
         self.position: tuple[str | None, int] = (None, 0)
-        self._sessions: list[ClientSession] = []
+        self._sessions: list[ClassroomMember] = []
         self._lock = threading.Lock()
 
     @property
@@ -43,11 +43,11 @@ class Classroom:
         socket_url = f"ws://{host}:{port}{self.teacher_path}"
         return f"http://{host}:{port}/?websocket={urllib.parse.quote(socket_url, safe='')}"
 
-    def join(self, session: ClientSession) -> None:
+    def join(self, session: ClassroomMember) -> None:
         with self._lock:
             self._sessions.append(session)
 
-    def leave(self, session: ClientSession) -> None:
+    def leave(self, session: ClassroomMember) -> None:
         with self._lock:
             if session in self._sessions:
                 self._sessions.remove(session)
@@ -58,14 +58,12 @@ class Classroom:
             self.position = (lesson_id, step)
             students = [s for s in self._sessions if s.is_student]
         for student in students:
-            player = student.player
-            if player is not None and player.following:
-                try:
-                    player.go(lesson_id, step, driven=True)
-                except Exception:  # one broken browser must not stop the others
-                    continue
+            try:
+                student.follow_teacher(lesson_id, step)
+            except Exception:  # one broken browser must not stop the others
+                continue
 
-    def may_start(self, session: ClientSession, kind: str, fresh_runs: int) -> tuple[bool, str]:
+    def may_start(self, session: ClassroomMember, kind: str, fresh_runs: int) -> tuple[bool, str]:
         if session.is_teacher or fresh_runs == 0:
             return True, ""
         if kind == "ppo":

@@ -17,13 +17,13 @@ from typing import TYPE_CHECKING
 from app.lessons import Lesson, load_lessons, render
 
 if TYPE_CHECKING:
-    from app.session import ClientSession
+    from app.host import LessonHost
 
 NO_LESSON = "No lesson: explore the views freely"
 
 
 class LessonPlayer:
-    def __init__(self, session: ClientSession, lessons: list[Lesson]) -> None:
+    def __init__(self, session: LessonHost, lessons: list[Lesson]) -> None:
         self.session = session
         self.lessons = lessons
         self.lesson: Lesson | None = None
@@ -31,6 +31,7 @@ class LessonPlayer:
         self._lock = threading.RLock()
         self._setting_menu = False
         gui = session.client.gui
+        in_classroom = session.is_teacher or session.is_student
         self.titles = {f"{i + 1}. {lesson.title}": lesson for i, lesson in enumerate(lessons)}
         self.folder = gui.add_folder("Lessons")
         with self.folder:
@@ -43,7 +44,7 @@ class LessonPlayer:
                 visible=session.is_student,
                 hint="Untick to follow the teacher again",
             )
-            self.role = gui.add_markdown("", visible=session.classroom is not None)
+            self.role = gui.add_markdown("", visible=in_classroom)
             self.heading = gui.add_markdown("")
             self.progress = gui.add_progress_bar(0.0, visible=False)
             self.text = gui.add_markdown("")
@@ -57,7 +58,7 @@ class LessonPlayer:
         self.moves.on_click(lambda event: self._move(event.target.value))
         self.explore.on_update(lambda _event: self._explore_changed())
         self._update_controls()
-        if session.classroom is not None:
+        if in_classroom:
             self.role.content = (
                 "*You are the teacher: the students follow your lesson and step.*"
                 if session.is_teacher
@@ -65,7 +66,7 @@ class LessonPlayer:
             )
 
     @classmethod
-    def with_shipped_lessons(cls, session: ClientSession) -> LessonPlayer:
+    def with_shipped_lessons(cls, session: LessonHost) -> LessonPlayer:
         loaded = load_lessons()
         player = cls(session, loaded.lessons)
         for error in loaded.errors:
@@ -102,7 +103,7 @@ class LessonPlayer:
             if lesson is not None:
                 self._apply_step()
         if self.session.is_teacher:
-            self.session.classroom.teacher_moved(lesson_id, self.step)
+            self.session.lead_students(lesson_id, self.step)
 
     def _move(self, which: str) -> None:
         if self.lesson is not None:
@@ -111,7 +112,7 @@ class LessonPlayer:
     def _explore_changed(self) -> None:
         self._update_controls()
         if self.following:  # re-attached: catch up with the teacher
-            lesson_id, step = self.session.classroom.position
+            lesson_id, step = self.session.teacher_position()
             self.go(lesson_id, step, driven=True)
 
     def _reveal(self) -> None:

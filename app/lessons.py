@@ -36,8 +36,9 @@ from typing import Any
 
 from app.views import VIEWS
 from tl_core import claims
+from tl_core.paths import data_folder
 
-LESSONS_DIR = Path(__file__).resolve().parents[1] / "lessons"
+LESSONS_DIR = data_folder("app", "lessons")  # the checkout's lessons/, or the installed copy
 SETTINGS = {
     "ta": bool,
     "peb": bool,

@@ -1,26 +1,45 @@
-"""One browser: its own page, view and toggles, rebuilt when it reconnects."""
+"""One browser: its own page, view and toggles, rebuilt when it reconnects.
+
+The session is the host its views, its lesson player and the classroom see (the protocols of
+`app.host`); of the server that holds it, it needs only what `Server` names.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import logging
 import threading
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Protocol
 
 from app.guard import guard_client
 from app.lesson_player import LessonPlayer
 from app.views import VIEWS, load_view, view_title
 
 if TYPE_CHECKING:
-    from app.server import Dashboard
+    import viser
+
+    from app.classroom import Classroom
     from app.views.base import View
+    from tl_core.runs import RunManager
 
 
 log = logging.getLogger(__name__)
 
 
+class Server(Protocol):
+    """What a session needs from the dashboard's server (`app.server.Dashboard`)."""
+
+    manager: RunManager
+    classroom: Classroom | None
+    max_active_runs: int  # runs queued or training at once, from all browsers together
+    static_ready: threading.Event  # set once the shipped checkpoints are in the store
+
+
 class ClientSession:
-    def __init__(self, dashboard: Dashboard, client, is_teacher: bool = False) -> None:
+    def __init__(
+        self, dashboard: Server, client: viser.ClientHandle, is_teacher: bool = False
+    ) -> None:
         self.dashboard = dashboard
         self.client = client
         self.manager = dashboard.manager
@@ -30,7 +49,7 @@ class ClientSession:
         self.runs_started = 0
         self.views: dict[str, View] = {}
         self.current: str | None = None
-        self.player = None
+        self.player: LessonPlayer | None = None
         self._lock = threading.RLock()
         guard_client(client, self.notify)
         # The page gets its controls only once each has its callback: a control sent before
@@ -40,9 +59,9 @@ class ClientSession:
         if self.classroom is not None:
             self.classroom.join(self)
             if self.is_student:  # start where the teacher is
-                lesson_id, step = self.classroom.position
+                lesson_id, step = self.teacher_position()
                 if lesson_id is not None:
-                    self.player.go(lesson_id, step, driven=True)
+                    self.follow_teacher(lesson_id, step)
 
     def _build(self) -> None:
         gui = self.client.gui
@@ -104,7 +123,7 @@ class ClientSession:
         with contextlib.suppress(Exception):  # the browser may have gone
             self.client.add_notification(title, body, color="red", auto_close_seconds=10.0)
 
-    def look_at(self, target, position) -> None:
+    def look_at(self, target: Sequence[float], position: Sequence[float]) -> None:
         """Point this browser's camera at `target` from `position` (world coordinates)."""
         camera = self.client.camera
         camera.position = tuple(float(x) for x in position)
@@ -128,6 +147,23 @@ class ClientSession:
 
     def started(self, fresh_runs: int) -> None:
         self.runs_started += fresh_runs
+
+    def wait_for_shipped_runs(self, timeout: float) -> bool:
+        return self.dashboard.static_ready.wait(timeout=timeout)
+
+    # -- the classroom --------------------------------------------------------------------------
+
+    def teacher_position(self) -> tuple[str | None, int]:
+        return self.classroom.position if self.classroom is not None else (None, 0)
+
+    def lead_students(self, lesson_id: str | None, step: int) -> None:
+        if self.classroom is not None:
+            self.classroom.teacher_moved(lesson_id, step)
+
+    def follow_teacher(self, lesson_id: str | None, step: int) -> None:
+        player = self.player
+        if player is not None and player.following:
+            player.go(lesson_id, step, driven=True)
 
     def close(self) -> None:
         if self.classroom is not None:

@@ -10,7 +10,6 @@ import pytest
 import torch
 
 import tl_core  # noqa: F401
-from tl_core import exact
 from tl_core.agents.networks import MLP, RowLayout, numpy_mlp
 from tl_core.agents.ppo import PPO, PPOConfig
 from tl_core.checkpoints import CheckpointError, load_checkpoint, save_checkpoint
@@ -278,20 +277,12 @@ def queue_of_cars_agreement(agent: str, steps: int) -> float:
     switches = Switches.parse(agent)
     result = train_ppo(switches.apply(config), seed=0, checkpoint_path=None)
     assert result["metrics"]["return"] > 0.4
-    from tl_core.describe import queue_of_cars_p_dangerous
+    from tl_core.analysis import queue_of_cars
 
-    ppo_policy = result["policy"]
-    p = queue_of_cars_p_dangerous(ppo_policy, config.time_limit, switches.time_aware)
-    model = gym.make("tl/QueueOfCars-v0").unwrapped.model
-    q = exact.backward_induction(model, config.time_limit, config.gamma)
-    agree = []
-    for tau in range(1, config.time_limit + 1):
-        for slot in range(9):
-            advantage = q[tau, slot, 1] - q[tau, slot, 0]
-            if slot <= config.time_limit - tau and abs(advantage) > 0.01:
-                agree.append((p[tau - 1, slot] > 0.5) == (advantage > 0))
-    assert len(agree) > 40
-    return float(np.mean(agree))
+    limit, gamma = config.time_limit, config.gamma
+    p = queue_of_cars.policy_p_dangerous(result["policy"], limit, switches.time_aware)
+    assert queue_of_cars.judged_cells(limit, gamma) > 40
+    return queue_of_cars.agreement(p, limit, gamma)
 
 
 def test_queue_of_cars_ta_ppo_adapts_to_the_remaining_time():

@@ -8,7 +8,6 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from app.views.base import PARTIAL_EPISODE, STANDARD
 from app.views.learning_curves import (
     EXPERIMENTS,
     EXPERIMENTS_BY_TITLE,
@@ -16,11 +15,12 @@ from app.views.learning_curves import (
     LearningCurvesView,
     Line,
     Panel,
-    aggregate_curves,
     curve_figure,
 )
 from tests.dashboard_support import choose_view, open_dashboard, save_page, wait_until_status
+from tl_core.analysis.seeds import aggregate_curves
 from tl_core.presets import get_preset, resolve
+from tl_core.time_limits import PEB, STANDARD
 
 TITLE = "Learning curves (Figs. 4, 6, 7)"
 
@@ -201,9 +201,7 @@ def test_fig7_trains_one_group_per_agent_and_buffer_size_over_the_presets_30_see
     groups = bare_view("Fig. 7: experience replay", seeds=30).specs()
     capacities = (100, 1000, 10000, 100000)
     assert list(groups) == [
-        f"{variant.label}, buffer {n}"
-        for variant in (STANDARD, PARTIAL_EPISODE)
-        for n in capacities
+        f"{variant.label}, buffer {n}" for variant in (STANDARD, PEB) for n in capacities
     ]
     for label, specs in groups.items():
         assert [spec.seed for spec in specs] == list(range(30))

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from app.mujoco_viser import MujocoScene
-from app.playback import PolicyPlayer, untrained_policy
+from app.playback.player import PolicyPlayer
+from app.playback.playing_copy import untrained_policy
 from app.views import view_title
 from app.views.inverted_pendulum import padded, perfect_return
 from tests.dashboard_support import canvas_image, changed_fraction, choose_view, save_page

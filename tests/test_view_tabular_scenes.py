@@ -5,19 +5,8 @@ import re
 
 import numpy as np
 
-from app.views.last_moment import (
-    Episode,
-    episode_text,
-    exact_p_jump,
-    greedy_action,
-    learned_p_jump,
-)
-from app.views.queue_of_cars import (
-    Drive,
-    optimum_p_dangerous,
-    snapshot_p_dangerous,
-    tabular_p_dangerous,
-)
+from app.scenes.last_moment_episode import Episode, episode_text, greedy_action
+from app.scenes.queue_drive import Drive
 from tests.dashboard_support import (
     canvas_image,
     changed_fraction,
@@ -26,9 +15,15 @@ from tests.dashboard_support import (
     save_page,
 )
 from tl_core import exact
+from tl_core.analysis.last_moment import exact_p_jump, learned_p_jump
+from tl_core.analysis.queue_of_cars import (
+    optimum_p_dangerous,
+    snapshot_p_dangerous,
+    table_p_dangerous,
+)
 from tl_core.envs.last_moment import JUMP, STATE_A, STATE_B, STAY, last_moment_model
 from tl_core.envs.queue_of_cars import N_SLOTS, queue_of_cars_model
-from tl_core.time_limits import remaining_time_feature
+from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, remaining_time_feature
 
 # -- the Last Moment problem -------------------------------------------------------------------
 
@@ -36,20 +31,20 @@ from tl_core.time_limits import remaining_time_feature
 def test_a_ta_table_equal_to_backward_induction_jumps_only_at_the_last_step():
     table = exact.backward_induction(last_moment_model(), 3, 1.0)
     np.testing.assert_array_equal(learned_p_jump([table], True, 3), [1.0, 0.0, 0.0])
-    np.testing.assert_array_equal(exact_p_jump("ta", 3, 1.0), [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(exact_p_jump(TIME_AWARE, 3, 1.0), [1.0, 0.0, 0.0])
     for limit in range(1, 9):
         expected = np.zeros(limit)
         expected[0] = 1.0
-        np.testing.assert_array_equal(exact_p_jump("ta", limit, 1.0), expected)
+        np.testing.assert_array_equal(exact_p_jump(TIME_AWARE, limit, 1.0), expected)
 
 
 def test_the_exact_time_unaware_answer_is_one_half_at_t2_and_never_beyond():
-    np.testing.assert_allclose(exact_p_jump("standard", 2, 1.0), [0.5, 0.5], atol=1e-6)
-    np.testing.assert_allclose(exact_p_jump("standard", 1, 1.0), [1.0])
+    np.testing.assert_allclose(exact_p_jump(STANDARD, 2, 1.0), [0.5, 0.5], atol=1e-6)
+    np.testing.assert_allclose(exact_p_jump(STANDARD, 1, 1.0), [1.0])
     for limit in range(3, 9):
-        np.testing.assert_allclose(exact_p_jump("standard", limit, 1.0), np.zeros(limit))
+        np.testing.assert_allclose(exact_p_jump(STANDARD, limit, 1.0), np.zeros(limit))
     # the time-unlimited optimum (PEB's target) never jumps into the trap
-    np.testing.assert_array_equal(exact_p_jump("peb", 4, 0.99), np.zeros(4))
+    np.testing.assert_array_equal(exact_p_jump(PEB, 4, 0.99), np.zeros(4))
 
 
 def test_learned_p_jump_averages_each_seeds_greedy_choice():
@@ -115,14 +110,14 @@ def test_hopeless_cells_are_those_where_the_exit_is_out_of_reach():
 def test_a_ta_table_equal_to_backward_induction_gives_the_optimum():
     table = exact.backward_induction(queue_of_cars_model(), 15, 0.99)
     p, _ = optimum_p_dangerous(15, 0.99)
-    np.testing.assert_array_equal(tabular_p_dangerous(table, True, 15), p)
+    np.testing.assert_array_equal(table_p_dangerous(table, True, 15), p)
     np.testing.assert_array_equal(snapshot_p_dangerous({"q": table}, True, 15), p)
 
 
 def test_a_time_unaware_table_gives_one_choice_for_every_remaining_time():
     table = np.zeros((N_SLOTS + 2, 2))
     table[:N_SLOTS:2, 1] = 1.0  # dangerous in the even slots
-    p = tabular_p_dangerous(table, False, 15)
+    p = table_p_dangerous(table, False, 15)
     assert p.shape == (15, N_SLOTS)
     np.testing.assert_array_equal(p, np.tile(np.arange(N_SLOTS) % 2 == 0, (15, 1)))
 

@@ -45,11 +45,9 @@ def claim(description: str, paper: float | None = None, tolerance: float = 1e-6,
 
 
 def _model(env_id: str, **kwargs):
-    import gymnasium as gym
+    from tl_core.envs.factory import tabular_model
 
-    import tl_core  # noqa: F401  (registers the environments)
-
-    return gym.make(env_id, **kwargs).unwrapped.model
+    return tabular_model(env_id, kwargs)
 
 
 # -- section 2.1, the Last Moment problem ---------------------------------------------------------

@@ -6,7 +6,7 @@ and a learned one always come with the same keys:
 - gridworlds: `values` (rows, row 0 at the top, goals 0, walls None) and `policy` (action
   names, None for goals and walls); time-aware tables add `values_by_remaining` and
   `policy_by_remaining`, keyed by the remaining time "1".."T".
-- the Last Moment problem: `p_jump_by_remaining`.
+- the Last Moment problem: `p_jump_by_remaining` (`tl_core.analysis.last_moment`).
 - every table: `q` (the table itself, nested lists) for exact comparisons.
 """
 
@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from tl_core.envs.last_moment import JUMP, STATE_A
 from tl_core.envs.tabular import TabularModel
 
 
@@ -93,38 +92,4 @@ def describe_tables(
             }
         else:
             out["policy"] = [model.action_names[a] for a in greedy]
-    return out
-
-
-def last_moment_p_jump(time_limit: int, p_jump) -> dict[str, float]:
-    """P(jump in A) keyed by remaining time "1".."T"; a scalar is the same under every key."""
-    p = np.broadcast_to(np.asarray(p_jump, dtype=float), (time_limit,))
-    return {str(tau): round(float(p[tau - 1]), 6) for tau in range(1, time_limit + 1)}
-
-
-def greedy_p_jump(q: np.ndarray, time_aware: bool) -> np.ndarray:
-    """The greedy P(jump in A) per remaining time 1..T (time-aware) or a scalar."""
-    if time_aware:
-        return (q[1:, STATE_A].argmax(-1) == JUMP).astype(float)
-    return np.asarray(float(q[STATE_A].argmax() == JUMP))
-
-
-def queue_of_cars_p_dangerous(policy, time_limit: int, time_aware: bool, n_slots: int = 9):
-    """P(dangerous) of a PPO policy over (remaining time 1..T, slot): Fig. 3's heat map.
-
-    The policy sees the one-hot slot (and, time-aware, the remaining-time feature of the step
-    with tau steps left); row tau - 1 is remaining time tau.
-    """
-    from tl_core.envs.queue_of_cars import DANGEROUS
-    from tl_core.time_limits import remaining_time_feature
-
-    n_states = n_slots + 2
-    slots = np.eye(n_states, dtype=np.float32)[:n_slots]
-    out = np.zeros((time_limit, n_slots))
-    for tau in range(1, time_limit + 1):
-        obs = slots
-        if time_aware:
-            feature = remaining_time_feature(time_limit - tau, time_limit)
-            obs = np.hstack([slots, np.full((n_slots, 1), feature, dtype=np.float32)])
-        out[tau - 1] = policy.probabilities_of(obs)[:, DANGEROUS]
     return out

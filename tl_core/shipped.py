@@ -20,13 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import tl_core
+from tl_core.paths import data_folder
 from tl_core.runs.spec import ALGORITHM_VERSIONS, RunSpec, specs_for
 from tl_core.time_limits import Switches
 
-STATIC_DIR = Path(__file__).resolve().parents[1] / "static"
+STATIC_DIR = data_folder("tl_core", "static")  # the checkout's static/, or the installed copy
 MANIFEST_NAME = "MANIFEST.json"
 EVAL_SEED = 12345  # evaluation episodes of the manifest's measurements use seeds from here
 MAX_BYTES = 30 * 1024 * 1024
@@ -238,24 +237,12 @@ def measure(artifact: Artifact, policy, config: dict[str, Any], quick: bool = Fa
 
 
 def queue_of_cars_agreement(policy, config: dict[str, Any]) -> float:
-    """Share of the reachable (slot, remaining time) cells with a clear optimum (advantage
-    > 0.01) where the policy's P(dangerous) > 0.5 exactly when backward induction overtakes."""
-    import gymnasium as gym
-
-    from tl_core import exact
-    from tl_core.describe import queue_of_cars_p_dangerous
+    """`tl_core.analysis.queue_of_cars.agreement` of a PPO policy trained with `config`."""
+    from tl_core.analysis import queue_of_cars
 
     limit, gamma = int(config["time_limit"]), float(config["gamma"])
-    p = queue_of_cars_p_dangerous(policy, limit, bool(config["time_aware"]))
-    model = gym.make("tl/QueueOfCars-v0").unwrapped.model
-    q = exact.backward_induction(model, limit, gamma)
-    agree = [
-        (p[tau - 1, slot] > 0.5) == (q[tau, slot, 1] > q[tau, slot, 0])
-        for tau in range(1, limit + 1)
-        for slot in range(9)
-        if slot <= limit - tau and abs(q[tau, slot, 1] - q[tau, slot, 0]) > 0.01
-    ]
-    return float(np.mean(agree))
+    p = queue_of_cars.policy_p_dangerous(policy, limit, bool(config["time_aware"]))
+    return queue_of_cars.agreement(p, limit, gamma)
 
 
 # -- the manifest -----------------------------------------------------------------------------

@@ -7,9 +7,10 @@ from typing import Any
 import gymnasium as gym
 
 from tl_core import describe, exact
+from tl_core.analysis.last_moment import greedy_p_jump, p_jump_by_remaining
+from tl_core.envs.factory import tabular_model
 from tl_core.envs.tabular import TabularEnv
 from tl_core.presets import PresetError
-from tl_core.train_tabular import tabular_model
 
 OBJECTIVES = ("time-limited", "time-unlimited", "time-unaware")
 
@@ -47,7 +48,7 @@ def solve(
         q = exact.backward_induction(model, time_limit, gamma)
         time_aware = True
         metrics["return"] = float(exact.start_value(model, q[time_limit].max(-1)))
-        p_jump = describe.greedy_p_jump(q, True)
+        p_jump = greedy_p_jump(q, True)
     elif objective == "time-unlimited":
         try:
             q = exact.value_iteration(model, gamma)
@@ -59,7 +60,7 @@ def solve(
         limited = exact.evaluate_policy(model, policy, time_limit, gamma, time_aware=False)
         limited = limited[time_limit]
         metrics["time_limited_return"] = float(exact.start_value(model, limited))
-        p_jump = describe.greedy_p_jump(q, False)
+        p_jump = greedy_p_jump(q, False)
     else:
         behaviour = exact.uniform_policy(model)
         q = exact.time_unaware_fixed_point(model, behaviour, time_limit, gamma)
@@ -88,5 +89,5 @@ def solve(
     }
     result.update(describe.describe_tables(model, q, time_aware))
     if is_last_moment:
-        result["p_jump_by_remaining"] = describe.last_moment_p_jump(time_limit, p_jump)
+        result["p_jump_by_remaining"] = p_jump_by_remaining(time_limit, p_jump)
     return result

@@ -7,28 +7,16 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from tl_core import describe
 from tl_core.agents.qlearning import VectorQLearning
-from tl_core.envs.tabular import TabularEnv, TabularModel
-from tl_core.presets import PresetError, TabularExperiment
+from tl_core.analysis.last_moment import greedy_p_jump, p_jump_by_remaining
+from tl_core.analysis.seeds import mean_and_stderr
+from tl_core.envs.factory import tabular_model
+from tl_core.presets import TabularExperiment
 
 CURVE_POINTS = 20
-
-
-def tabular_model(env_id: str, env_kwargs: dict[str, Any] | None = None) -> TabularModel:
-    try:
-        env = gym.make(env_id, **(env_kwargs or {}))
-    except gym.error.Error as error:
-        raise PresetError(f"unknown environment {env_id!r}") from error
-    except (TypeError, ValueError) as error:
-        raise PresetError(f"cannot make {env_id}: {error}") from None
-    base = env.unwrapped
-    if not isinstance(base, TabularEnv):
-        raise PresetError(f"{env_id} is not a tabular environment")
-    return base.model
 
 
 Progress = Callable[[VectorQLearning, dict[str, Any]], None]
@@ -102,13 +90,6 @@ def train_tabular(
     return result
 
 
-def _stderr(values) -> float:
-    values = np.asarray(values, dtype=float)
-    if len(values) < 2:
-        return 0.0
-    return float(values.std(ddof=1) / np.sqrt(len(values)))
-
-
 def combine_tabular(config: TabularExperiment, runs: list[dict[str, Any]]) -> dict[str, Any]:
     """Several seeds' results in one: tables and greedy values averaged over seeds, the
     learning curve as mean and standard error; `tl solve`'s keys for the tables."""
@@ -117,20 +98,21 @@ def combine_tabular(config: TabularExperiment, runs: list[dict[str, Any]]) -> di
     returns = [run["metrics"]["return"] for run in runs]
     curve: dict[str, list] = {"step": [], "return": [], "stderr": [], "training_return": []}
     for points in zip(*(run["curve"] for run in runs), strict=True):
-        values = [p["return"] for p in points]
+        mean, stderr = mean_and_stderr([p["return"] for p in points])
         training = [p["training_return"] for p in points if p["training_return"] is not None]
         curve["step"].append(points[0]["step"])
-        curve["return"].append(float(np.mean(values)))
-        curve["stderr"].append(_stderr(values))
-        curve["training_return"].append(float(np.mean(training)) if training else None)
+        curve["return"].append(mean)
+        curve["stderr"].append(stderr)
+        curve["training_return"].append(mean_and_stderr(training)[0] if training else None)
+    mean_return, stderr_return = mean_and_stderr(returns)
     result: dict[str, Any] = {
         "env": config.env_id,
         "agent": config.switches.name,
         "seeds": [run["seed"] for run in runs],
         "config": dataclasses.asdict(config),
         "metrics": {
-            "return": float(np.mean(returns)),
-            "return_stderr": _stderr(returns),
+            "return": mean_return,
+            "return_stderr": stderr_return,
             "return_by_seed": returns,
             "steps": runs[0]["metrics"]["steps"],
         },
@@ -140,6 +122,6 @@ def combine_tabular(config: TabularExperiment, runs: list[dict[str, Any]]) -> di
         describe.describe_tables(model, tables.mean(0), config.time_aware, tables.max(-1).mean(0))
     )
     if config.env_id == "tl/LastMoment-v0":
-        p = np.mean([describe.greedy_p_jump(table, config.time_aware) for table in tables], 0)
-        result["p_jump_by_remaining"] = describe.last_moment_p_jump(config.time_limit, p)
+        p = np.mean([greedy_p_jump(table, config.time_aware) for table in tables], 0)
+        result["p_jump_by_remaining"] = p_jump_by_remaining(config.time_limit, p)
     return result

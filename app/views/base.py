@@ -11,53 +11,23 @@ from __future__ import annotations
 
 import contextlib
 import threading
-import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from app.binding import BoundRun, RunBinding
+from app.throttle import Throttle
+from app.ticker import Ticker
 from tl_core.presets import PresetError, get_preset, resolve
 from tl_core.runs import specs_for
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
 
 if TYPE_CHECKING:
-    from app.session import ClientSession
+    from app.host import ViewHost
 
 TA_LABEL = "Time-aware (TA)"
 PEB_LABEL = "Partial-episode bootstrapping (PEB)"
 REDRAW_HZ = 4.0
 SETTLE_SECONDS = 0.3  # a dragged slider settles before runs are requested
-
-
-class Throttle:
-    """Calls `function` at most `hz` times a second, always once more after the last request."""
-
-    def __init__(self, function: Callable[[], None], hz: float) -> None:
-        self.function, self.interval = function, 1.0 / hz
-        self._lock = threading.Lock()
-        self._timer: threading.Timer | None = None
-        self._last = 0.0
-
-    def __call__(self) -> None:
-        with self._lock:
-            if self._timer is not None:
-                return
-            delay = max(0.0, self._last + self.interval - time.monotonic())
-            self._timer = threading.Timer(delay, self._run)
-            self._timer.daemon = True
-            self._timer.start()
-
-    def _run(self) -> None:
-        with self._lock:
-            self._timer = None
-            self._last = time.monotonic()
-        self.function()
-
-    def cancel(self) -> None:
-        with self._lock:
-            if self._timer is not None:
-                self._timer.cancel()
-                self._timer = None
 
 
 class View:
@@ -73,7 +43,7 @@ class View:
     default_seeds: ClassVar[int] = 3
     max_seeds: ClassVar[int] = 10
 
-    def __init__(self, session: ClientSession) -> None:
+    def __init__(self, session: ViewHost) -> None:
         self.session = session
         self.client = session.client
         self.gui = session.client.gui
@@ -86,6 +56,7 @@ class View:
         self.binding = RunBinding(session.manager, self._on_runs_changed)
         self._redraw = Throttle(self._safe_redraw, REDRAW_HZ)
         self._settle: threading.Timer | None = None
+        self._tickers: list[Ticker] = []
         self.config, _ = resolve(get_preset(self.preset), [])
         self.folder = self.gui.add_folder(self.title)
         with self.folder:
@@ -195,20 +166,15 @@ class View:
         started in the background (if this client may start them)."""
         if self.closed:
             return
-        self.session.dashboard.static_ready.wait(timeout=20)  # shipped runs first
+        self.session.wait_for_shipped_runs(timeout=20)
         try:
             specs = self.specs()
         except PresetError as error:
             self.notify("Bad value", str(error), error=True)
             return
         kind = get_preset(self.preset).kind
-        store = self.session.manager.store
         all_specs = [spec for group in specs.values() for spec in group]
-        fresh = (
-            len(all_specs)
-            if force
-            else sum(store.find_reusable(spec.key) is None for spec in all_specs)
-        )
+        fresh = len(all_specs) if force else self.binding.count_fresh(all_specs)
         allowed, reason = self.session.may_start(kind, fresh)
         try:
             bound = self.binding.bind(specs, force=force and allowed, start=allowed)
@@ -322,8 +288,61 @@ class View:
     def on_visibility(self, visible: bool) -> None:
         """Show or hide the view's scene nodes (and start or pause its animations)."""
 
+    def start_ticker(
+        self,
+        play_box: Any,
+        frame_seconds: float,
+        on_frame: Callable[[float], None] | None = None,
+        *,
+        step_seconds: float = 0.0,
+        on_step: Callable[[float], None] | None = None,
+    ) -> None:
+        """Animate the view's scene (`app.ticker.Ticker`, under the view's lock): frames while
+        the view is shown, steps of its episodes while `play_box` is ticked; stopped on
+        close."""
+        ticker = Ticker(
+            frame_seconds,
+            on_frame,
+            step_seconds=step_seconds,
+            on_step=on_step,
+            shown=lambda: self.visible,
+            playing=lambda: bool(play_box.value),
+            lock=self.lock,
+            name=f"{self.id}-ticker",
+        )
+        self._tickers.append(ticker)
+        ticker.start()
+
+    def lay_out_lanes(
+        self, lanes: dict[str, Any], spacing: float, make: Callable[[str, float], Any]
+    ) -> None:
+        """One lane per shown variant, in their order along -y, `spacing` apart: a lane whose
+        variant is no longer shown is removed, a new or moved one is made by `make(label, y)`.
+        A lane has `y`, `set_visible(bool)` and `remove()`."""
+        labels = [variant.label for variant in self.variants()]
+        for label in list(lanes):
+            if label not in labels:
+                lanes.pop(label).remove()
+        for index, label in enumerate(labels):
+            y = -index * spacing
+            lane = lanes.get(label)
+            if lane is None or lane.y != y:
+                if lane is not None:
+                    lane.remove()
+                lane = make(label, y)
+                lane.set_visible(self.visible)
+                lanes[label] = lane
+
+    def waiting_text(self, label: str) -> str:
+        """What a scene says while a variant has nothing to show yet."""
+        if not self.binding.runs(label):
+            return "no runs for these settings: press Train"
+        return "training…"
+
     def close(self) -> None:
         self.closed = True
+        for ticker in self._tickers:
+            ticker.stop()
         self._redraw.cancel()
         if self._settle is not None:
             self._settle.cancel()

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.playback import PlayingCopy
+from app.playback.playing_copy import PlayingCopy
 from app.views import view_title
 from app.views.mujoco_view import Lane, MujocoView, mix, orbit, variant_color
 from tl_core.time_limits import STANDARD, TIME_AWARE

@@ -10,10 +10,8 @@ curve per replay-buffer size.
 from __future__ import annotations
 
 import contextlib
-import math
-import threading
-import time
-from collections.abc import Callable, Mapping, Sequence
+import functools
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,8 +20,10 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from app.colors import VARIANT_COLORS, value_colors
+from app.throttle import Throttle
 from app.views import view_title
 from app.views.base import View
+from tl_core.analysis.seeds import SeedAggregate, aggregate_curves
 from tl_core.presets import get_preset, resolve
 from tl_core.runs import specs_for
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
@@ -160,47 +160,6 @@ PANEL_TITLES = {"Standard": "Standard: without PEB", "PEB": "with PEB"}
 
 
 # -- mean ± standard error over seeds -------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SeedAggregate:
-    steps: np.ndarray
-    mean: np.ndarray
-    stderr: np.ndarray
-    count: np.ndarray  # seeds behind each point
-
-    def __len__(self) -> int:
-        return len(self.steps)
-
-
-def aggregate_curves(curves: Sequence[Sequence[Mapping[str, Any]]], key: str) -> SeedAggregate:
-    """Mean and standard error (std with ddof=1 over sqrt(n)) of `key` over seeds, at the steps
-    of the seed that got furthest. A seed whose points sit at other steps is linearly
-    interpolated; one that has not reached a step yet is left out there (PPO seeds train one
-    after another), so `count` says how many seeds each point averages."""
-    series = []
-    for curve in curves:
-        points = sorted((float(p["step"]), float(p[key])) for p in curve if p.get(key) is not None)
-        if points:
-            steps, values = np.array(points).T
-            steps, first = np.unique(steps, return_index=True)
-            series.append((steps, values[first]))
-    if not series:
-        empty = np.zeros(0)
-        return SeedAggregate(empty, empty, empty, np.zeros(0, dtype=int))
-    grid = max(series, key=lambda s: (s[0][-1], len(s[0])))[0]
-    values = np.full((len(series), len(grid)), np.nan)
-    for row, (steps, ys) in zip(values, series, strict=True):
-        inside = (grid >= steps[0]) & (grid <= steps[-1])
-        row[inside] = np.interp(grid[inside], steps, ys)
-    count = np.sum(~np.isnan(values), axis=0)
-    mean = np.nanmean(values, axis=0)
-    deviation = np.zeros(len(grid))
-    several = count > 1
-    if several.any():
-        deviation[several] = np.nanstd(values[:, several], axis=0, ddof=1)
-    stderr = np.where(several, deviation / np.sqrt(np.maximum(count, 1)), 0.0)
-    return SeedAggregate(grid, mean, stderr, count)
 
 
 # -- the figure -----------------------------------------------------------------------------------
@@ -342,58 +301,10 @@ def sweep_colors(values: Sequence[float]) -> list[tuple[int, int, int]]:
     return [tuple(int(c) for c in rgb) for rgb in value_colors(logs, logs.min(), high)]
 
 
-# -- at most `hz` figure assignments a second -----------------------------------------------------
+# -- at most FIGURE_HZ figure assignments a second ------------------------------------------------
 
-
-def _call_later(delay: float, function: Callable[[], None]) -> threading.Timer:
-    timer = threading.Timer(delay, function)
-    timer.daemon = True
-    timer.start()
-    return timer
-
-
-class FigureThrottle:
-    """Calls `publish` at most `hz` times a second however often `request()` is called, and
-    always once more after the last request, so the newest curves are shown. `clock` and
-    `call_later(delay, function)` (returning something with `cancel()`) can be injected."""
-
-    def __init__(
-        self,
-        publish: Callable[[], None],
-        hz: float = FIGURE_HZ,
-        clock: Callable[[], float] = time.monotonic,
-        call_later: Callable[[float, Callable[[], None]], Any] = _call_later,
-    ) -> None:
-        self.publish, self.interval = publish, 1.0 / hz
-        self.clock, self.call_later = clock, call_later
-        self._lock = threading.Lock()
-        self._pending: Any = None
-        self._last = -math.inf
-
-    def request(self) -> None:
-        with self._lock:
-            if self._pending is not None:
-                return  # the pending call will draw the newest curves
-            wait = self._last + self.interval - self.clock()
-            if wait > 0:
-                self._pending = self.call_later(wait, self._run_pending)
-                return
-            self._last = self.clock()
-        self.publish()
-
-    def _run_pending(self) -> None:
-        with self._lock:
-            if self._pending is None:
-                return  # cancelled
-            self._pending = None
-            self._last = self.clock()
-        self.publish()
-
-    def cancel(self) -> None:
-        with self._lock:
-            pending, self._pending = self._pending, None
-        if pending is not None:
-            pending.cancel()
+# A figure's throttle: `FigureThrottle(publish)`, or with `hz`, `clock` and `call_later` given.
+FigureThrottle = functools.partial(Throttle, hz=FIGURE_HZ)
 
 
 # -- the view -------------------------------------------------------------------------------------

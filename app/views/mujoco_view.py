@@ -23,7 +23,8 @@ import numpy as np
 
 from app.colors import VARIANT_COLORS
 from app.mujoco_viser import MujocoScene
-from app.playback import PlayingCopy, PolicyPlayer
+from app.playback.player import PolicyPlayer
+from app.playback.playing_copy import PlayingCopy
 from app.views.base import View
 
 LANE_GAP = 1.5  # metres between the copies along y

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.playback import PlayingCopy
+from app.playback.playing_copy import PlayingCopy
 from app.views import view_title
 from app.views.mujoco_view import Lane, MujocoView, metres, orbit
 from tl_core.time_limits import PEB, STANDARD

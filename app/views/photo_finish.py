@@ -17,7 +17,7 @@ import numpy as np
 import trimesh
 
 from app.mujoco_viser import MujocoScene
-from app.playback import PlayingCopy
+from app.playback.playing_copy import PlayingCopy
 from app.views import view_title
 from app.views.mujoco_view import Lane, MujocoView, metres, mix, orbit, paint
 from tl_core.time_limits import STANDARD, TIME_AWARE

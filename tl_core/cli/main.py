@@ -17,6 +17,7 @@ from tl_core.cli.format import format_result
 from tl_core.cli.runs import add_runs_parser, cmd_runs
 from tl_core.cli.static import add_static_parser, cmd_static
 from tl_core.cli.train import cmd_eval, cmd_sweep, cmd_train
+from tl_core.envs.factory import EnvError
 from tl_core.presets import PRESETS, PresetError, parse_env_options
 from tl_core.runs.store import StoreError
 
@@ -175,7 +176,7 @@ def main(argv: Sequence[str] | None = None, extensions: Sequence[Extension] = ()
         args = parser.parse_args(argv)
         as_json = getattr(args, "json", False)
         return handlers[args.command](args, lambda result, text: _emit(result, as_json, text))
-    except (UsageError, PresetError) as error:
+    except (UsageError, PresetError, EnvError) as error:
         print(f"tl: error: {error}", file=sys.stderr)
         return EXIT_USAGE
     except (RunFailed, StoreError) as error:

@@ -72,7 +72,7 @@ def check_runnable(preset: Preset, config, seeds: int) -> None:
 
     if preset.kind != "ppo":
         from tl_core.agents.qlearning import check_table_size
-        from tl_core.train_tabular import tabular_model
+        from tl_core.envs.factory import tabular_model
 
         model = tabular_model(config.env_id, dict(config.env_kwargs))
         for time_aware in (False, True):
@@ -140,6 +140,7 @@ def collect_tabular(manager, preset, config, agent, run_ids) -> dict[str, Any]:
 
 def collect_ppo(manager, preset, config, agent, run_ids) -> dict[str, Any]:
     from tl_core.agents.ppo_config import CURVE_KEYS
+    from tl_core.analysis.seeds import mean_and_stderr
 
     runs = []
     for run_id in run_ids:
@@ -154,10 +155,9 @@ def collect_ppo(manager, preset, config, agent, run_ids) -> dict[str, Any]:
                 "checkpoint": run["checkpoint"],
             }
         )
-    scores = np.array([run["metrics"]["return"] for run in runs])
-    stderr = float(scores.std(ddof=1) / np.sqrt(len(scores))) if len(scores) > 1 else 0.0
+    mean, stderr = mean_and_stderr([run["metrics"]["return"] for run in runs])
     metrics = {
-        "return": float(scores.mean()),
+        "return": mean,
         "return_stderr": stderr,
         "score": float(np.mean([run["metrics"]["score"] for run in runs])),
         "metric": config.metric,

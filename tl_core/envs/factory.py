@@ -64,3 +64,19 @@ def make_env(
     if time_aware:
         env = RemainingTimeObservation(env, time_limit)
     return env
+
+
+def tabular_model(env_id: str, env_kwargs: Mapping[str, Any] | None = None):
+    """The exact model (transitions, rewards, terminal states) of a tabular environment."""
+    from tl_core.envs.tabular import TabularEnv
+
+    try:
+        env = gym.make(env_id, **dict(env_kwargs or {}))
+    except gym.error.Error as error:
+        raise EnvError(f"unknown environment {env_id!r}") from error
+    except (TypeError, ValueError) as error:
+        raise EnvError(f"cannot make {env_id}: {error}") from None
+    base = env.unwrapped
+    if not isinstance(base, TabularEnv):
+        raise EnvError(f"{env_id} is not a tabular environment")
+    return base.model

@@ -8,7 +8,8 @@ draws itself and checks the paper's claims against what was measured: a verdict 
 
 from __future__ import annotations
 
-from tl_core.reproduce.figures import FIGURES, Context, FigureResult
+from tl_core.reproduce.figure import Context, FigureResult
+from tl_core.reproduce.figures import FIGURES
 from tl_core.reproduce.report import write_report
 
 __all__ = ["FIGURES", "Context", "FigureResult", "write_report"]

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tl_core.reproduce.figures import FigureResult
+from tl_core.reproduce.figure import FigureResult
 
 STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }

@@ -7,7 +7,8 @@ import traceback
 from collections.abc import Sequence
 from pathlib import Path
 
-from tl_core.reproduce.figures import FIGURES, Context, FigureResult
+from tl_core.reproduce.figure import Context, Figure, FigureResult
+from tl_core.reproduce.figures import FIGURES
 from tl_core.reproduce.report import write_report
 
 log = logging.getLogger(__name__)
@@ -65,6 +66,6 @@ def reproduce(
     return write_report(results, out, settings), results
 
 
-def _not_reproduced(figure, notes: list[str]) -> FigureResult:
+def _not_reproduced(figure: Figure, notes: list[str]) -> FigureResult:
     """A figure that could not be drawn, and why."""
     return FigureResult(figure.name, figure.title, figure.paper, "not reproduced", notes=notes)

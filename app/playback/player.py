@@ -1,4 +1,4 @@
-"""Policies playing live in MuJoCo scenes: the engine behind the dashboard's MuJoCo views.
+"""The policy player: copies of one environment played by their policies in real time.
 
 A `PolicyPlayer` belongs to one view in one browser. It holds one environment per copy shown
 (one copy per variant: "TA", "Standard", ...), built with `tl_core.envs.factory.make_env` so a
@@ -26,198 +26,44 @@ frame is drawn. That also keeps a classroom fast: a frame wakes the server's eve
 not once per message (a wake-up from another thread costs a system call and a hand-over of the
 GIL).
 
-Every started player is played by one thread, `CLOCK` (see `PlayerClock`).
+Every started player is played by one thread, `CLOCK` (see `app.playback.clock`). Players that
+play the same thing share one simulation (see `app.playback.sharing`).
 
 `replay_last(seconds, speed)` pauses the live episodes and plays the end of every copy's last
-finished episode again (slowly, say), from the states recorded while it ran (`keep_seconds`).
+finished episode again (slowly, say), from the states recorded while it ran (`keep_seconds`;
+see `app.playback.replay`).
 """
 
 from __future__ import annotations
 
 import contextlib
-import functools
 import logging
 import threading
-import time
-from collections import deque
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import mujoco
-import numpy as np
 
 from app.mujoco_viser import MujocoScene
-from tl_core.agents.policy import ActionSpec, NumpyActorCritic
-from tl_core.envs.factory import make_env
+from app.playback.clock import CLOCK
+from app.playback.playing_copy import (
+    CopyHook,
+    EpisodeEnd,
+    PlayingCopy,
+    StepHook,
+    input_size,
+    interpolable,
+    untrained_policy,
+)
+from app.playback.replay import clip_length, replayed_pose
+from app.playback.sharing import STAGES, Published, mirror_copy, publish, report
+from tl_core.agents.policy import NumpyActorCritic
 
 log = logging.getLogger(__name__)
 
 FRAME_HZ = 50.0
 OVERLAY_HZ = 4.0
 MAX_FRAME_SECONDS = 0.1  # real time simulated at most per frame: a stalled thread never races
-STEP_LOG = 512  # steps a leader keeps for the players that mirror it
-UNTRAINED_SEED = 0
-
-
-@functools.lru_cache(maxsize=16)
-def _untrained_arrays(
-    obs_size: int, action: ActionSpec, hidden: tuple[int, ...]
-) -> dict[str, np.ndarray]:
-    from tl_core.agents.normalization import RunningNormalizer
-    from tl_core.agents.policy import ActorCritic
-
-    model = ActorCritic(obs_size, action, hidden)
-    return model.numpy_policy(
-        model.initial_row(UNTRAINED_SEED), RunningNormalizer(obs_size)
-    ).arrays()
-
-
-def untrained_policy(
-    obs_size: int, action: ActionSpec, hidden: tuple[int, ...] = (64, 64)
-) -> NumpyActorCritic:
-    """A freshly initialised policy, as PPO starts (torch is only used to build it, once)."""
-    return NumpyActorCritic.from_arrays(_untrained_arrays(obs_size, action, tuple(hidden)))
-
-
-def input_size(policy: NumpyActorCritic) -> int:
-    return int(policy.policy_weights[0][0].shape[0])
-
-
-@dataclass(frozen=True)
-class EpisodeEnd:
-    """How a copy's last episode ended."""
-
-    steps: int
-    terminated: bool  # True: the task ended it (a fall); False: the time limit did
-    episode_return: float
-    info: Mapping[str, Any]
-
-
-@dataclass(frozen=True)
-class RecordedState:
-    step: int
-    qpos: np.ndarray
-    mocap_pos: np.ndarray
-
-
-class PlayingCopy:
-    """One copy of the environment, the policy that plays it, and where its episode stands."""
-
-    def __init__(
-        self,
-        index: int,
-        label: str,
-        env_id: str,
-        time_limit: int,
-        time_aware: bool,
-        env_kwargs: Mapping[str, Any] | None,
-        hidden: tuple[int, ...],
-        keep_seconds: float,
-    ) -> None:
-        self.index, self.label, self.time_aware = index, label, time_aware
-        self.time_limit = int(time_limit)
-        self.env = make_env(env_id, time_limit, time_aware, env_kwargs)
-        unwrapped = self.env.unwrapped
-        self.model: mujoco.MjModel = unwrapped.model
-        self.data: mujoco.MjData = unwrapped.data
-        self.dt = float(unwrapped.dt)
-        self.frame_skip = int(getattr(unwrapped, "frame_skip", 1))
-        self.obs_size = int(self.env.observation_space.shape[0])
-        self.action = ActionSpec.from_space(self.env.action_space)
-        self.hidden = tuple(hidden)
-        self.drawn = mujoco.MjData(self.model)  # what is on screen: interpolated or replayed
-        self.policy = untrained_policy(self.obs_size, self.action, self.hidden)
-        self.policy_key: Any = None  # the snapshot played (None: untrained)
-        self.policy_step: int | None = None  # training steps behind the policy; None: untrained
-        self.pending: tuple[Any, int | None, NumpyActorCritic] | None = None  # the next one
-        self.obs = np.zeros(self.obs_size)
-        self.step = 0  # steps taken in the current episode
-        self.episodes = 0  # episodes started
-        self.episode_return = 0.0
-        self.info: Mapping[str, Any] = {}
-        self.last_end: EpisodeEnd | None = None
-        self.finished = False  # the episode ended and the copy waits to restart
-        self.hold = 0.0  # real seconds the final pose stays before the restart
-        self.previous_qpos = self.data.qpos.copy()
-        self.tail: deque[RecordedState] = deque(maxlen=round(keep_seconds / self.dt) + 1)
-        self.last_tail: list[RecordedState] = []  # the end of the last finished episode
-        self.shown_step = 0  # the step on screen (the replayed one during a replay)
-        # (episode, step, reward, terminated, truncated, info, obs) of the last steps, for
-        # players that mirror this copy (see PolicyPlayer: shared simulations)
-        self.step_log: deque[tuple] = deque(maxlen=STEP_LOG)
-        self.seen: tuple[int, int] = (0, 0)  # a mirror's (episode, step) already reported
-
-    @property
-    def untrained(self) -> bool:
-        return self.policy_key is None
-
-    @property
-    def falling(self) -> bool:
-        """The task ended the episode (a fall): the body keeps falling until the restart."""
-        return self.finished and self.last_end is not None and self.last_end.terminated
-
-    def fall(self) -> None:
-        """One step of physics with the motors off, outside the episode (no reward, no
-        observation): what a fallen body does while its final moments stay on screen."""
-        self.previous_qpos[:] = self.data.qpos
-        self.data.ctrl[:] = 0.0
-        mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
-
-    @property
-    def remaining(self) -> int:
-        """Steps left before the time limit, for the step on screen."""
-        return self.time_limit - self.shown_step
-
-    def pose(self, qpos: np.ndarray | None = None, mocap_pos: np.ndarray | None = None):
-        """`drawn` with these positions (default: the current state), its geoms placed."""
-        self.drawn.qpos[:] = self.data.qpos if qpos is None else qpos
-        if self.model.nmocap:
-            self.drawn.mocap_pos[:] = self.data.mocap_pos if mocap_pos is None else mocap_pos
-        mujoco.mj_kinematics(self.model, self.drawn)
-        return self.drawn
-
-    def record(self) -> None:
-        mocap = self.data.mocap_pos.copy() if self.model.nmocap else np.zeros((0, 3))
-        self.tail.append(RecordedState(self.step, self.data.qpos.copy(), mocap))
-
-    def close(self) -> None:
-        with contextlib.suppress(Exception):
-            self.env.close()
-
-
-def _interpolable(model: mujoco.MjModel) -> bool:
-    """Positions can be blended linearly (no quaternions of free or ball joints)."""
-    kinds = set(np.asarray(model.jnt_type).tolist())
-    return not kinds & {int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)}
-
-
-MIRRORED = (
-    "step",
-    "episodes",
-    "episode_return",
-    "info",
-    "last_end",
-    "finished",
-    "hold",
-    "policy",
-    "policy_key",
-    "policy_step",
-    "obs",
-    "last_tail",
-)
-MIRROR_LOG = 32  # steps of the leader's log a mirror looks at each frame
-
-
-@dataclass(frozen=True)
-class Published:
-    debt: float
-    copies: list[dict[str, Any]]
-    poses: list | None
-
-
-_STAGES_LOCK = threading.Lock()
-_STAGES: dict[tuple, list[PolicyPlayer]] = {}  # players that play the same thing
 
 
 class PolicyPlayer:
@@ -270,12 +116,12 @@ class PolicyPlayer:
         self.restart_delay = float(restart_delay)
         self.sync_restarts = sync_restarts
         self.seed = int(seed)
-        self.interpolate = _interpolable(self.copies[0].model)
+        self.interpolate = interpolable(self.copies[0].model)
         self.scenes: list[MujocoScene] = []
         self.frames = 0  # frames sent
         self.replaying = False
-        self._replay_cursor = 0.0
-        self._replay_length = 0
+        self._replay_cursor = 0.0  # steps into the clip
+        self._replay_length = 0  # steps of the clip
         self._replay_speed = 1.0
         self._debt = 0.0  # simulated seconds owed to real time, less than one step
         self._since_overlay = float("inf")
@@ -285,10 +131,9 @@ class PolicyPlayer:
         self._started = False
         self._last_frame: float | None = None
         self._next_frame = 0.0
-        self.on_step: Callable[[PlayingCopy, float, bool, bool, Mapping[str, Any]], None] | None
-        self.on_step = None
-        self.on_episode_end: Callable[[PlayingCopy], None] | None = None
-        self.on_episode_start: Callable[[PlayingCopy], None] | None = None
+        self.on_step: StepHook | None = None
+        self.on_episode_end: CopyHook | None = None
+        self.on_episode_start: CopyHook | None = None
         self.on_frame: Callable[[float], None] | None = None
         self.on_overlay: Callable[[], None] | None = None
         # The browser's `client.atomic` and `client.flush`: a frame leaves whole, at once.
@@ -305,9 +150,8 @@ class PolicyPlayer:
             bool(sync_restarts),
             int(seed),
         )
-        self._stage: tuple | None = None
-        self.following: PolicyPlayer | None = None
-        self.published: Published | None = None
+        self.following: PolicyPlayer | None = None  # the leader this player mirrors
+        self.published: Published | None = None  # this player's state, for its mirrors
         self._drawn_poses: list | None = None
         for copy in self.copies:
             self._begin_episode(copy)
@@ -358,7 +202,7 @@ class PolicyPlayer:
             if copy.label != label:
                 continue
             with self._lock:
-                upcoming = copy.pending[0] if copy.pending is not None else copy.policy_key
+                upcoming = copy.offered_policy
             if key == upcoming:
                 continue
             if arrays is None:
@@ -378,11 +222,11 @@ class PolicyPlayer:
     def replay_last(self, seconds: float = 1.0, speed: float = 0.25) -> bool:
         """Replay the last `seconds` of every copy's last finished episode at `speed` x real
         time (live play pauses meanwhile). False if no copy has finished an episode yet."""
-        steps = max(1, round(seconds / self.dt))
         with self._lock:
-            if not any(copy.last_tail for copy in self.copies):
+            length = clip_length(self.copies, seconds, self.dt)
+            if length is None:
                 return False
-            self._replay_length = min(steps, max(len(copy.last_tail) for copy in self.copies) - 1)
+            self._replay_length = length
             self._replay_cursor = 0.0
             self._replay_speed = float(speed)
             self.replaying = True
@@ -390,7 +234,7 @@ class PolicyPlayer:
 
     def close(self) -> None:
         self._closed.set()
-        self._leave_stage()
+        STAGES.leave(self)
         CLOCK.remove(self)  # after a frame in progress, if any, has ended
         with self._lock:
             for copy in self.copies:
@@ -398,7 +242,7 @@ class PolicyPlayer:
 
     # -- the clock's work ------------------------------------------------------------------------
 
-    def _tick(self, now: float) -> float | None:
+    def tick(self, now: float) -> float | None:
         """The clock's call: play a frame if one is due. Returns when the next one is due
         (None: not playing, or stopped for good)."""
         if self._closed.is_set():
@@ -426,7 +270,7 @@ class PolicyPlayer:
         tests call it directly)."""
         atomic = self.atomic() if self.atomic is not None else contextlib.nullcontext()
         with self._lock, atomic:
-            leader = self._leader()
+            leader = STAGES.leader(self, self._stage_key())
             shared = None
             if leader is self:
                 if self.following is not None:  # taking over: the mirrored state has no env
@@ -442,7 +286,7 @@ class PolicyPlayer:
             poses = shared.poses if shared is not None and not self.replaying else None
             self._draw(poses)
             if leader is self:
-                self._publish()
+                self.published = publish(self.copies, self._debt, self._drawn_poses)
             self.frames += 1
             if self.on_frame is not None:
                 self.on_frame(elapsed)
@@ -533,53 +377,12 @@ class PolicyPlayer:
         if self.on_episode_start is not None:
             self.on_episode_start(copy)
 
-    # -- sharing one simulation between players -------------------------------------------------
+    # -- mirroring a leader ---------------------------------------------------------------------
 
     def _stage_key(self) -> tuple:
-        offered = tuple(
-            copy.pending[0] if copy.pending is not None else copy.policy_key for copy in self.copies
-        )
+        """What this player plays: players with the same key share one simulation."""
+        offered = tuple(copy.offered_policy for copy in self.copies)
         return (self._config_key, round(self.speed, 4), offered)
-
-    def _leader(self) -> PolicyPlayer:
-        """The player whose simulation this one shows this frame (itself, or a mirror's)."""
-        key = self._stage_key()
-        with _STAGES_LOCK:
-            if key != self._stage:
-                self._leave_stage_locked()
-                _STAGES.setdefault(key, []).append(self)
-                self._stage = key
-            members = _STAGES[key]
-            for member in members:
-                if member is self or (member.playing and member.following is None):
-                    return member
-        return self
-
-    def _leave_stage(self) -> None:
-        with _STAGES_LOCK:
-            self._leave_stage_locked()
-
-    def _leave_stage_locked(self) -> None:
-        if self._stage is not None:
-            members = _STAGES.get(self._stage, [])
-            if self in members:
-                members.remove(self)
-            if not members:
-                _STAGES.pop(self._stage, None)
-            self._stage = None
-
-    def _publish(self) -> None:
-        """What the players that mirror this one read: a snapshot of every copy's state and
-        the poses just drawn, swapped in whole, so they never wait for this player's lock."""
-        copies = []
-        for copy in self.copies:
-            state = {name: getattr(copy, name) for name in MIRRORED}
-            state["qpos"], state["qvel"] = copy.data.qpos.copy(), copy.data.qvel.copy()
-            state["mocap_pos"] = copy.data.mocap_pos.copy() if copy.model.nmocap else None
-            state["previous_qpos"] = copy.previous_qpos.copy()
-            state["log"] = tuple(copy.step_log)[-MIRROR_LOG:]
-            copies.append(state)
-        self.published = Published(self._debt, copies, self._drawn_poses)
 
     def _mirror(self, leader: PolicyPlayer, shared: Published) -> None:
         """Take the leader's published state, and fire this player's hooks for what
@@ -588,40 +391,7 @@ class PolicyPlayer:
         self.following = leader
         self._debt = shared.debt
         for mine, theirs in zip(self.copies, shared.copies, strict=True):
-            was_finished, episodes = mine.finished, mine.episodes
-            mine.data.qpos[:] = theirs["qpos"]
-            mine.data.qvel[:] = theirs["qvel"]
-            if theirs["mocap_pos"] is not None:
-                mine.data.mocap_pos[:] = theirs["mocap_pos"]
-            mine.previous_qpos[:] = theirs["previous_qpos"]
-            for name in MIRRORED:
-                setattr(mine, name, theirs[name])
-            log = [entry for entry in theirs["log"] if entry[:2] > mine.seen]
-            mine.seen = (mine.episodes, mine.step)
-            new_episode = joined or mine.episodes != episodes
-            ended_now = mine.finished and not was_finished and not new_episode
-            missed_end = new_episode and not joined and not was_finished
-            self._report(mine, log, new_episode, ended_now, missed_end)
-
-    def _report(
-        self, copy: PlayingCopy, log: list, started: bool, ended: bool, missed_end: bool
-    ) -> None:
-        """A mirror's hooks: the end it missed, the steps since its last frame, the start."""
-        if missed_end and copy.last_tail and self.on_episode_end is not None:
-            live = copy.data.qpos.copy()
-            copy.data.qpos[:] = copy.last_tail[-1].qpos
-            self.on_episode_end(copy)
-            copy.data.qpos[:] = live
-        if started and self.on_episode_start is not None:
-            self.on_episode_start(copy)
-        if self.on_step is not None:
-            obs = copy.obs
-            for _, _, reward, terminated, truncated, info, step_obs in log:
-                copy.obs = step_obs
-                self.on_step(copy, reward, terminated, truncated, info)
-            copy.obs = obs
-        if ended and self.on_episode_end is not None:
-            self.on_episode_end(copy)
+            report(mine, mirror_copy(mine, theirs, joined), self)
 
     # -- drawing --------------------------------------------------------------------------------
 
@@ -632,7 +402,8 @@ class PolicyPlayer:
             fraction = min(1.0, self._debt / self.dt) if self.interpolate else 1.0
             for copy in self.copies:
                 if self.replaying and copy.last_tail:
-                    states.append(self._replayed(copy))
+                    cursor, length = self._replay_cursor, self._replay_length
+                    states.append(replayed_pose(copy, cursor, length, self.interpolate))
                     continue
                 copy.shown_step = copy.step
                 if (copy.finished and not copy.falling) or fraction >= 1.0:
@@ -641,19 +412,6 @@ class PolicyPlayer:
                     qpos = copy.previous_qpos + fraction * (copy.data.qpos - copy.previous_qpos)
                     states.append(copy.pose(qpos))
             return states
-
-    def _replayed(self, copy: PlayingCopy) -> mujoco.MjData:
-        """The replayed pose: the clip ends at every copy's final state together."""
-        tail = copy.last_tail
-        position = len(tail) - 1 - self._replay_length + self._replay_cursor
-        position = min(max(position, 0.0), len(tail) - 1.0)
-        low = int(position)
-        high = min(low + 1, len(tail) - 1)
-        fraction = position - low if self.interpolate else 0.0
-        a, b = tail[low], tail[high]
-        copy.shown_step = b.step if fraction > 0.5 else a.step
-        qpos = a.qpos + fraction * (b.qpos - a.qpos)
-        return copy.pose(qpos, b.mocap_pos if fraction > 0.5 else a.mocap_pos)
 
     def _draw(self, poses: list | None = None) -> None:
         """Pose the scenes: from this player's states, or from a leader's `poses` (the same
@@ -672,57 +430,3 @@ class PolicyPlayer:
         for scene, scene_poses in zip(self.scenes, poses, strict=True):
             scene.send(scene_poses)
         self._drawn_poses = poses
-
-
-class PlayerClock:
-    """One thread plays every started player, each at its own frame rate.
-
-    One thread rather than one per browser: with 30 browsers, 30 threads contending for the
-    GIL with the server's event loop (which sends every frame) cost a third of the frames.
-    A frame is short (a few simulation steps and a pose message), so one thread keeps up.
-    """
-
-    def __init__(self) -> None:
-        self._players: list[PolicyPlayer] = []
-        self._lock = threading.Lock()
-        self._frame_lock = threading.Lock()  # held while a frame plays: `remove` waits for it
-        self._wake = threading.Event()
-        self._thread: threading.Thread | None = None
-
-    def add(self, player: PolicyPlayer) -> None:
-        with self._lock:
-            self._players.append(player)
-            if self._thread is None or not self._thread.is_alive():
-                self._thread = threading.Thread(target=self._run, name="player-clock", daemon=True)
-                self._thread.start()
-        self.wake()
-
-    def remove(self, player: PolicyPlayer) -> None:
-        with self._lock:
-            if player in self._players:
-                self._players.remove(player)
-        # A frame of this player in progress ends first (bounded, as a frame that waits on
-        # the caller would otherwise never end).
-        if threading.current_thread() is not self._thread and self._frame_lock.acquire(timeout=2):
-            self._frame_lock.release()
-
-    def wake(self) -> None:
-        self._wake.set()
-
-    def _run(self) -> None:
-        while True:
-            self._wake.clear()  # before the round: a wake-up during it is not lost
-            with self._lock:
-                players = list(self._players)
-            due: list[float] = []
-            for player in players:
-                with self._frame_lock:
-                    next_frame = player._tick(time.monotonic())
-                if next_frame is not None:
-                    due.append(next_frame)
-            wait = min(due) - time.monotonic() if due else 0.5
-            if wait > 0:
-                self._wake.wait(wait)
-
-
-CLOCK = PlayerClock()

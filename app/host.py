@@ -1,0 +1,75 @@
+"""What the parts of a browser's page need from the session that holds them.
+
+A view, the lesson player and the classroom are typed against these protocols, not against
+`app.session.ClientSession` (which satisfies all three), so none of them imports the session
+or the server, and the app's imports stay free of cycles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, Protocol
+
+if TYPE_CHECKING:
+    import viser
+
+    from tl_core.runs import RunManager
+
+
+class ViewHost(Protocol):
+    """What a view needs from its browser's session."""
+
+    client: viser.ClientHandle
+    manager: RunManager  # the runs the view binds to
+
+    def wait_for_shipped_runs(self, timeout: float) -> bool:
+        """Wait until the shipped checkpoints are in the store (at most `timeout` seconds)."""
+        ...
+
+    def may_start(self, kind: str, fresh_runs: int) -> tuple[bool, str]:
+        """Whether this browser may start `fresh_runs` new runs of `kind`, and if not, why."""
+        ...
+
+    def started(self, fresh_runs: int) -> None:
+        """Count runs this browser started."""
+        ...
+
+    def look_at(self, target: Sequence[float], position: Sequence[float]) -> None:
+        """Point the browser's camera at `target` from `position`."""
+        ...
+
+
+class ShownView(Protocol):
+    """What the lesson player does with the view a step opens."""
+
+    def apply_settings(self, settings: dict[str, Any], options: dict[str, Any]) -> None: ...
+
+
+class LessonHost(Protocol):
+    """What the lesson player needs from its browser's session."""
+
+    client: viser.ClientHandle
+    is_teacher: bool
+    is_student: bool
+
+    def show(self, view_id: str) -> ShownView: ...
+
+    def teacher_position(self) -> tuple[str | None, int]:
+        """The classroom's lesson and step, as the teacher left them."""
+        ...
+
+    def lead_students(self, lesson_id: str | None, step: int) -> None:
+        """The teacher moved: bring the following students to this lesson and step."""
+        ...
+
+
+class ClassroomMember(Protocol):
+    """What the classroom needs from each browser's session."""
+
+    is_teacher: bool
+    is_student: bool
+    runs_started: int
+
+    def follow_teacher(self, lesson_id: str | None, step: int) -> None:
+        """Show the teacher's lesson and step, unless this browser explores on its own."""
+        ...

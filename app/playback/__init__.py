@@ -1,0 +1,15 @@
+"""Policies playing live in MuJoCo scenes: the engine behind the dashboard's MuJoCo views.
+
+- `player`: `PolicyPlayer`, one view's copies stepped by their policies in real time, posed in
+  its scenes `frame_hz` times a second, with hooks for what the view draws over them;
+- `playing_copy`: `PlayingCopy`, one copy of the environment, its policy and its episode;
+- `sharing`: the players of one scene in several browsers share one simulation (leader and
+  mirrors);
+- `replay`: the end of the copies' last finished episodes played again;
+- `clock`: the one thread that plays every started player.
+"""
+
+from app.playback.player import PolicyPlayer
+from app.playback.playing_copy import PlayingCopy, untrained_policy
+
+__all__ = ["PlayingCopy", "PolicyPlayer", "untrained_policy"]

@@ -1,0 +1,1 @@
+"""The plotly figures of the dashboard's views, built from plain arrays."""

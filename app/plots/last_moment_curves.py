@@ -1,0 +1,50 @@
+"""The Last Moment plot: P(jump in A) per remaining time, learned beside the exact answer."""
+
+from __future__ import annotations
+
+import numpy as np
+import plotly.graph_objects as go
+
+from app.colors import VARIANT_COLORS
+
+
+def p_jump_figure(
+    curves: list[tuple[str, np.ndarray | None, np.ndarray]], time_limit: int
+) -> go.Figure:
+    """Learned (solid) and exact (dashed) P(jump) per remaining time, one colour per agent."""
+    figure = go.Figure()
+    taus = np.arange(1, time_limit + 1)
+    for label, learned, correct in curves:
+        r, g, b = VARIANT_COLORS.get(label, (80, 80, 80))
+        colour = f"rgb({r},{g},{b})"
+        figure.add_trace(
+            go.Scatter(
+                x=taus,
+                y=correct,
+                name=f"{label}: exact",
+                mode="lines+markers",
+                line={"color": colour, "dash": "dash", "width": 2},
+                marker={"symbol": "circle-open", "size": 11},
+            )
+        )
+        if learned is not None:
+            figure.add_trace(
+                go.Scatter(
+                    x=taus,
+                    y=learned,
+                    name=f"{label}: learned",
+                    mode="lines+markers",
+                    line={"color": colour, "width": 3},
+                    marker={"size": 7},
+                )
+            )
+    figure.update_layout(
+        title={"text": "P(jump in A) by remaining time", "x": 0.5},
+        xaxis={"title": "remaining time", "dtick": 1, "range": [0.5, time_limit + 0.5]},
+        yaxis={"title": "P(jump)", "range": [-0.05, 1.05]},
+        legend={"orientation": "h", "y": -0.25},
+        margin={"l": 50, "r": 10, "t": 40, "b": 10},
+        height=360,
+        template="plotly_white",
+    )
+    return figure
