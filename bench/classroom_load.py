@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 from tests.dashboard_support import ServeProcess, choose_view, launch_chromium  # noqa: E402
 from tests.viser_client import ProtocolClient  # noqa: E402
 
-VIEW = "Hopper photo finish (Fig. 2)"
+VIEW = "Hopper photo finish (Fig. 5)"
 PREFIX = "/views/photo-finish"
 
 

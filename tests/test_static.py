@@ -55,12 +55,12 @@ def test_the_shipped_pairs_show_the_papers_effects():
         for name, entry in manifest_entries().items()
         if entry["kind"] == "checkpoint"
     }
-    # Fig. 2: at T=300 the time-aware hopper lunges for distance; the standard one does not.
+    # Fig. 5: at T=300 the time-aware hopper lunges for distance; the standard one does not.
     assert value["photo-finish-ta"] > 1.5 * value["photo-finish-standard"]
     # Fig. 6: trained on short episodes, PEB keeps hopping far past them; standard falls.
     assert value["peb-hopper-peb"] > 3 * value["peb-hopper-standard"]
     assert value["cube-pusher-peb"] > 1.5 * value["cube-pusher-standard"]
-    # Fig. 3: the time-aware agent's choices follow the optimal time-dependent policy.
+    # Fig. 2: the time-aware agent's choices follow the optimal time-dependent policy.
     assert value["queue-of-cars-ta"] > 0.9 > value["queue-of-cars-standard"]
 
 

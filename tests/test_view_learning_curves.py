@@ -22,7 +22,7 @@ from tl_core.analysis.seeds import aggregate_curves
 from tl_core.presets import get_preset, resolve
 from tl_core.time_limits import PEB, STANDARD
 
-TITLE = "Learning curves (Figs. 4, 6, 7)"
+TITLE = "Learning curves (Figs. 3, 6, 7)"
 
 
 def curve(steps, values, key="return"):
@@ -210,8 +210,8 @@ def test_fig7_trains_one_group_per_agent_and_buffer_size_over_the_presets_30_see
         assert {spec.preset for spec in specs} == {"difficult-gridworld-replay"}
 
 
-def test_fig4_and_fig6_compare_their_own_agents_on_their_own_preset():
-    hopper = bare_view("Fig. 4: Hopper TA vs PPO", seeds=2).specs()
+def test_fig3_and_fig6_compare_their_own_agents_on_their_own_preset():
+    hopper = bare_view("Fig. 3: Hopper TA vs PPO", seeds=2).specs()
     assert list(hopper) == ["TA", "Standard"]
     assert {s.config["env_id"] for s in hopper["TA"]} == {"Hopper-v5"}
     assert [s.seed for s in hopper["TA"]] == [0, 1000]
@@ -226,7 +226,7 @@ def test_each_experiment_names_its_y_axis_from_its_resolved_config():
         for experiment in EXPERIMENTS
     }
     assert titles["Two-Goal Gridworld"] == "return of the greedy policy (exact, T=3)"
-    assert titles["Fig. 4: Reacher TA vs PPO"] == "return (deterministic policy, T=50)"
+    assert titles["Fig. 3: Reacher TA vs PPO"] == "return (deterministic policy, T=50)"
     assert titles["Fig. 6: Hopper PEB"] == "discounted return (γ=0.99, ≤3000 steps)"
     assert titles["Fig. 6: Cube pusher PEB"] == "targets per 1000 steps"
     assert len(EXPERIMENTS) == 16 and len({e.preset for e in EXPERIMENTS}) == 16

@@ -203,14 +203,14 @@ def test_last_moment_view_plays_episodes_and_plots_p_jump(server, browser):
 
 def test_queue_of_cars_view_plays_episodes_and_ppo_starts_runs(server, browser):
     page = open_dashboard(browser, server.url)
-    choose_view(page, "Queue of Cars (Fig. 3)")
+    choose_view(page, "Queue of Cars (Fig. 2)")
     wait_until_all_done(page)
     page.wait_for_timeout(2000)
     assert_the_scene_animates(page, "queue-of-cars")
     show_the_plot(page, "P(dangerous): learned by Q-learning, and the optimum")
     save_page(page, "queue-of-cars-page")
     page.get_by_role("combobox", name="Learner").click()
-    page.get_by_role("option", name="PPO (Fig. 3)", exact=True).click()
+    page.get_by_role("option", name="PPO (Fig. 2)", exact=True).click()
     page.get_by_text(re.compile(r"runs: .*(running|queued)")).locator(
         "visible=true"
     ).first.wait_for(timeout=30_000)

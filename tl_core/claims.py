@@ -266,12 +266,12 @@ def queue_time_limit() -> float:
     return float(_preset("queue-of-cars-tabular").time_limit)
 
 
-@claim("Hopper photo finish: the time limit (Fig. 2)", paper=300.0, fmt="{:.0f}")
+@claim("Hopper photo finish: the time limit (Fig. 5)", paper=300.0, fmt="{:.0f}")
 def photo_finish_time_limit() -> float:
     return float(_preset("hopper-photo-finish").time_limit)
 
 
-@claim("InvertedPendulum: the time limit (Fig. 5)", paper=1000.0, fmt="{:.0f}")
+@claim("InvertedPendulum: the time limit (Fig. 4)", paper=1000.0, fmt="{:.0f}")
 def pendulum_time_limit() -> float:
     return float(_preset("inverted-pendulum-values").time_limit)
 

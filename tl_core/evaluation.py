@@ -2,7 +2,7 @@
 
 Per episode: the return (sum of rewards; for the cube pusher, the targets reached), the
 discounted return (gamma^t weighting, the measure of Fig. 6 for Hopper and Walker), the
-length, and for MuJoCo tasks the final pose (`qpos` at the last step: Fig. 2's photo finish).
+length, and for MuJoCo tasks the final pose (`qpos` at the last step: Fig. 5's photo finish).
 The loop calls the numpy policy and the environment only, so a 10^6-step episode runs at
 nearly the environment's own rate.
 """

@@ -192,7 +192,7 @@ register(
 )
 
 
-# -- PPO: the paper's MuJoCo comparison (Fig. 4) and special experiments --------------------
+# -- PPO: the paper's MuJoCo comparison (Fig. 3) and special experiments --------------------
 
 MUJOCO_TASKS = {  # preset name -> (Gymnasium id, time limit)
     "hopper": ("Hopper-v5", 1000),
@@ -210,7 +210,7 @@ for _name, (_env_id, _limit) in MUJOCO_TASKS.items():
     register(
         Preset(
             _name,
-            f"{_env_id} with T={_limit} (Fig. 4): TA-PPO against PPO; --set gamma=1 for Fig. 4b.",
+            f"{_env_id} with T={_limit} (Fig. 3): TA-PPO against PPO; --set gamma=1 for Fig. 3b.",
             PPOExperiment(env_id=_env_id, time_limit=_limit),
         )
     )
@@ -218,14 +218,14 @@ for _name, (_env_id, _limit) in MUJOCO_TASKS.items():
 register(
     Preset(
         "hopper-photo-finish",
-        "Hopper-v5 with T=300 (Fig. 2): TA-PPO learns to jump forward just before the limit.",
+        "Hopper-v5 with T=300 (Fig. 5): TA-PPO learns to jump forward just before the limit.",
         PPOExperiment(env_id="Hopper-v5", time_limit=300, eval_every=10_240),
     )
 )
 register(
     Preset(
         "inverted-pendulum-values",
-        "InvertedPendulum-v5, T=1000 (Fig. 5): TA-PPO's value decays with the remaining time, "
+        "InvertedPendulum-v5, T=1000 (Fig. 4): TA-PPO's value decays with the remaining time, "
         "PPO's is flat.",
         PPOExperiment(
             env_id="InvertedPendulum-v5", time_limit=1000, steps=300_000, eval_every=10_240
@@ -283,7 +283,7 @@ register(
 register(
     Preset(
         "queue-of-cars-ppo",
-        "Queue of Cars with PPO (Fig. 3): T=15; TA-PPO adapts P(dangerous) to the remaining time.",
+        "Queue of Cars with PPO (Fig. 2): T=15; TA-PPO adapts P(dangerous) to the remaining time.",
         PPOExperiment(
             env_id="tl/QueueOfCars-v0",
             time_limit=15,

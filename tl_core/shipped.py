@@ -51,7 +51,7 @@ class Artifact:
 ARTIFACTS = (
     Artifact(
         "photo-finish-ta",
-        "Hopper T=300, time-aware: the photo finish (Fig. 2)",
+        "Hopper T=300, time-aware: the photo finish (Fig. 5)",
         "hopper-photo-finish",
         "ta",
         "final_x",
@@ -59,7 +59,7 @@ ARTIFACTS = (
     ),
     Artifact(
         "photo-finish-standard",
-        "Hopper T=300, standard (Fig. 2)",
+        "Hopper T=300, standard (Fig. 5)",
         "hopper-photo-finish",
         "standard",
         "final_x",
@@ -85,7 +85,7 @@ ARTIFACTS = (
     ),
     Artifact(
         "inverted-pendulum-ta",
-        "InvertedPendulum, time-aware (Fig. 5)",
+        "InvertedPendulum, time-aware (Fig. 4)",
         "inverted-pendulum-values",
         "ta",
         "return",
@@ -93,7 +93,7 @@ ARTIFACTS = (
     ),
     Artifact(
         "inverted-pendulum-standard",
-        "InvertedPendulum, standard (Fig. 5)",
+        "InvertedPendulum, standard (Fig. 4)",
         "inverted-pendulum-values",
         "standard",
         "return",
@@ -101,7 +101,7 @@ ARTIFACTS = (
     ),
     Artifact(
         "queue-of-cars-ta",
-        "Queue of Cars PPO, time-aware (Fig. 3)",
+        "Queue of Cars PPO, time-aware (Fig. 2)",
         "queue-of-cars-ppo",
         "ta",
         "agreement",
@@ -110,7 +110,7 @@ ARTIFACTS = (
     ),
     Artifact(
         "queue-of-cars-standard",
-        "Queue of Cars PPO, standard (Fig. 3)",
+        "Queue of Cars PPO, standard (Fig. 2)",
         "queue-of-cars-ppo",
         "standard",
         "agreement",
@@ -142,7 +142,7 @@ ARTIFACTS = (
 
 @dataclass(frozen=True)
 class CurveSet:
-    """Learning curves of several runs (no checkpoints): Fig. 4's comparison."""
+    """Learning curves of several runs (no checkpoints): Fig. 3's comparison."""
 
     name: str
     purpose: str
@@ -155,13 +155,13 @@ class CurveSet:
 CURVE_SETS = (
     CurveSet(
         "mujoco-ta-hopper-gamma0.99",
-        "Fig. 4a on Hopper: TA-PPO and PPO, gamma=0.99",
+        "Fig. 3a on Hopper: TA-PPO and PPO, gamma=0.99",
         "hopper",
         ("ta", "standard"),
     ),
     CurveSet(
         "mujoco-ta-hopper-gamma1",
-        "Fig. 4b on Hopper: TA-PPO and PPO, gamma=1",
+        "Fig. 3b on Hopper: TA-PPO and PPO, gamma=1",
         "hopper",
         ("ta", "standard"),
         overrides=("gamma=1",),

@@ -1,5 +1,5 @@
 """The Queue of Cars heat maps: P(dangerous) over (slot, remaining time), one panel per agent
-and one for the optimum, black 0 to white 1 as in the paper's Fig. 3."""
+and one for the optimum, black 0 to white 1 as in the paper's Fig. 2."""
 
 from __future__ import annotations
 

@@ -11,17 +11,17 @@ import importlib
 VIEWS: dict[str, tuple[str, str]] = {
     "two-goal": ("Two-Goal Gridworld (Fig. 1)", "app.views.two_goal:TwoGoalView"),
     "last-moment": ("The Last Moment problem", "app.views.last_moment:LastMomentView"),
-    "queue-of-cars": ("Queue of Cars (Fig. 3)", "app.views.queue_of_cars:QueueOfCarsView"),
-    "photo-finish": ("Hopper photo finish (Fig. 2)", "app.views.photo_finish:PhotoFinishView"),
+    "queue-of-cars": ("Queue of Cars (Fig. 2)", "app.views.queue_of_cars:QueueOfCarsView"),
+    "photo-finish": ("Hopper photo finish (Fig. 5)", "app.views.photo_finish:PhotoFinishView"),
     "peb-hopper": ("PEB hopper: it keeps hopping (Fig. 6)", "app.views.peb_hopper:PEBHopperView"),
     "walker": ("Walker2d (Fig. 6)", "app.views.walker:WalkerView"),
     "cube-pusher": ("Infinite Cube Pusher (Fig. 6)", "app.views.cube_pusher:CubePusherView"),
     "inverted-pendulum": (
-        "InvertedPendulum values (Fig. 5)",
+        "InvertedPendulum values (Fig. 4)",
         "app.views.inverted_pendulum:InvertedPendulumView",
     ),
     "learning-curves": (
-        "Learning curves (Figs. 4, 6, 7)",
+        "Learning curves (Figs. 3, 6, 7)",
         "app.views.learning_curves:LearningCurvesView",
     ),
 }

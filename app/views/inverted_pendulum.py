@@ -1,4 +1,4 @@
-"""InvertedPendulum's values (the paper's Fig. 5): what each agent expects to earn, live.
+"""InvertedPendulum's values (the paper's Fig. 4): what each agent expects to earn, live.
 
 The pendulum earns 1 per step it stays up, for at most T=1000 steps, so from step t a
 perfect balancer earns sum_{k < T-t} gamma^k = (1 - gamma^(T-t)) / (1 - gamma). The time-aware

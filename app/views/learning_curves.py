@@ -1,7 +1,7 @@
-"""Learning curves (the paper's Figs. 4, 6 and 7): each variant's curve as the mean ± standard
+"""Learning curves (the paper's Figs. 3, 6 and 7): each variant's curve as the mean ± standard
 error over seeds, a line and a shaded band, redrawn at most twice a second while training.
 
-The "Experiment" dropdown picks the figure: TA-PPO against PPO on the MuJoCo tasks (Fig. 4),
+The "Experiment" dropdown picks the figure: TA-PPO against PPO on the MuJoCo tasks (Fig. 3),
 PEB against the standard agent on time-unlimited tasks (Fig. 6), the tabular tasks (they train
 in a second) and the experience-replay sweep of Fig. 7, where each agent gets a panel with one
 curve per replay-buffer size.
@@ -62,10 +62,10 @@ def _targets(config) -> str:
     return f"targets per {config.curve_eval_limit} steps"
 
 
-FIG4_NOTE = (
+FIG3_NOTE = (
     "**What to look at:** TA-PPO (blue) against standard PPO (orange). Standard PPO often keeps "
     "up at first, then plateaus once its episodes start hitting the time limit it cannot "
-    "see; set γ=1 for Fig. 4b, where it often diverges. (1M steps per seed: hours on a CPU.)"
+    "see; set γ=1 for Fig. 3b, where it often diverges. (1M steps per seed: hours on a CPU.)"
 )
 FIG6_NOTE = (
     "**What to look at:** trained on {T}-step partial episodes, evaluated by the discounted "
@@ -106,12 +106,12 @@ EXPERIMENTS = (
     ),
     *(
         CurveExperiment(
-            f"Fig. 4: {name} TA vs PPO",
+            f"Fig. 3: {name} TA vs PPO",
             preset,
             (TIME_AWARE, STANDARD),
             "return",
             _evaluation_return,
-            FIG4_NOTE,
+            FIG3_NOTE,
         )
         for name, preset in (
             ("Hopper", "hopper"),

@@ -1,4 +1,4 @@
-"""The Hopper photo finish (the paper's Fig. 2): a time-aware hopper dives near the end.
+"""The Hopper photo finish (the paper's Fig. 5): a time-aware hopper dives near the end.
 
 With T=300 and the remaining time in its input, TA-PPO learns that nothing counts after the
 limit: it jumps forward and falls just before it, gaining distance it could never keep. The

@@ -1,4 +1,4 @@
-"""The Queue of Cars (section 2.3, Fig. 3): when to overtake, given the time left.
+"""The Queue of Cars (section 2.3, Fig. 2): when to overtake, given the time left.
 
 Each agent drives its car (red) behind a queue, 9 slots from the exit, with T=15 steps. "Safe"
 waits in the queue (the queue creeps forward one slot half of the time); "dangerous" pulls into
@@ -23,7 +23,7 @@ from app.views.base import View
 from tl_core.analysis.queue_of_cars import optimum_p_dangerous, snapshot_p_dangerous
 from tl_core.time_limits import STANDARD, TIME_AWARE
 
-LEARNERS = {"Tabular Q-learning": "queue-of-cars-tabular", "PPO (Fig. 3)": "queue-of-cars-ppo"}
+LEARNERS = {"Tabular Q-learning": "queue-of-cars-tabular", "PPO (Fig. 2)": "queue-of-cars-ppo"}
 DEFAULT_LEARNER = "Tabular Q-learning"
 
 STEP_SECONDS = 0.6
@@ -49,7 +49,7 @@ class QueueOfCarsView(View):
             "Learner",
             tuple(LEARNERS),
             initial_value=DEFAULT_LEARNER,
-            hint="PPO is the paper's Fig. 3 (400k steps, 1-2 minutes a run); tabular is instant",
+            hint="PPO is the paper's Fig. 2 (400k steps, 1-2 minutes a run); tabular is instant",
         )
         self.learner.on_update(lambda _event: self._choose_learner())
         self.play_box = gui.add_checkbox("Play episodes", True)

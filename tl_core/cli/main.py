@@ -12,6 +12,7 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
+from tl_core.cli.campaign import add_campaign_parser, cmd_campaign
 from tl_core.cli.common import RunFailed, UsageError, add_executor_options, add_store_options
 from tl_core.cli.format import format_result
 from tl_core.cli.runs import add_runs_parser, cmd_runs
@@ -124,6 +125,7 @@ def build_parser(extensions: Sequence[Extension] = ()) -> argparse.ArgumentParse
 
     add_runs_parser(commands, _Parser)
     add_static_parser(commands, _Parser)
+    add_campaign_parser(commands, _Parser)
 
     reproduce = commands.add_parser(
         "reproduce", help="the paper's figures and claims, measured, in an offline HTML report"
@@ -277,6 +279,7 @@ COMMANDS = {
     "eval": cmd_eval,
     "runs": cmd_runs,
     "static": cmd_static,
+    "campaign": cmd_campaign,
     "reproduce": cmd_reproduce,
     "presets": cmd_presets,
     "demo": cmd_demo,

@@ -1,4 +1,4 @@
-"""The Queue of Cars problem (section 2.3 and Fig. 3 of the paper).
+"""The Queue of Cars problem (section 2.3 and Fig. 2 of the paper).
 
 The agent's car waits in a queue, 9 slots from the exit (slots 0..8 are non-terminal; the agent
 starts in slot 0). "safe" stays in the queue: advance one slot with probability 0.5, else stay.

@@ -1,4 +1,4 @@
-"""Fig. 5, InvertedPendulum values: the value estimate V(s_t) of time-aware and standard PPO
+"""Fig. 4, InvertedPendulum values: the value estimate V(s_t) of time-aware and standard PPO
 along an evaluation episode, beside the return left if the pole is balanced to the end."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from tl_core.runs.spec import RunSpec
 
 
 class InvertedPendulumValues:
-    name, title, paper = "inverted-pendulum", "InvertedPendulum values", "Fig. 5"
+    name, title, paper = "inverted-pendulum", "InvertedPendulum values", "Fig. 4"
 
     def needs(self, ctx: Context) -> list[RunSpec]:
         self.seeds = ctx.seeds_for("inverted-pendulum-values", 1)

@@ -1,4 +1,4 @@
-"""Fig. 4 (section 2.4), time-awareness on MuJoCo tasks: the learning curves of time-aware and
+"""Fig. 3 (section 2.4), time-awareness on MuJoCo tasks: the learning curves of time-aware and
 standard PPO at discounts 0.99 and 1, and whether time-awareness does better."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from tl_core.reproduce.figure import ClaimResult, Context, FigureResult
 from tl_core.reproduce.plotting import NAMES, agent_bands, band
 from tl_core.runs.spec import RunSpec
 
-FIG4_TASKS = (
+FIG3_TASKS = (
     "hopper",
     "walker2d",
     "halfcheetah",
@@ -27,7 +27,7 @@ FIG4_TASKS = (
 
 
 class MujocoTA:
-    name, title, paper = "mujoco-ta", "Time-awareness on MuJoCo tasks", "Fig. 4, section 2.4"
+    name, title, paper = "mujoco-ta", "Time-awareness on MuJoCo tasks", "Fig. 3, section 2.4"
 
     def tasks(self, ctx: Context) -> list[tuple[str, list[str]]]:
         """(preset, overrides) pairs; --quick: InvertedPendulum, 150k steps."""
@@ -36,7 +36,7 @@ class MujocoTA:
                 ("inverted-pendulum", ["steps=153600", "eval_every=10240"]),
                 ("inverted-pendulum", ["steps=153600", "eval_every=10240", "gamma=1"]),
             ]
-        return [(task, [f"gamma={gamma}"]) for task in FIG4_TASKS for gamma in (0.99, 1)]
+        return [(task, [f"gamma={gamma}"]) for task in FIG3_TASKS for gamma in (0.99, 1)]
 
     def needs(self, ctx: Context) -> list[RunSpec]:
         self.seeds = ctx.seeds_for("hopper", 1)

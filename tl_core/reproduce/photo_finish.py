@@ -1,4 +1,4 @@
-"""Fig. 2 (section 2.4), the Hopper photo finish: the last pose and the last steps of
+"""Fig. 5 (section 2.4), the Hopper photo finish: the last pose and the last steps of
 time-aware and standard PPO, and whether only the time-aware hopper jumps at the time limit."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from tl_core.runs.spec import RunSpec
 
 
 class PhotoFinish:
-    name, title, paper = "photo-finish", "The Hopper photo finish", "Fig. 2, section 2.4"
+    name, title, paper = "photo-finish", "The Hopper photo finish", "Fig. 5, section 2.4"
     episodes = 10
 
     def needs(self, ctx: Context) -> list[RunSpec]:

@@ -1,4 +1,4 @@
-"""Fig. 3 (section 2.3), the Queue of Cars: P(dangerous) of time-aware and standard PPO over
+"""Fig. 2 (section 2.3), the Queue of Cars: P(dangerous) of time-aware and standard PPO over
 (slot, remaining time), beside the time-limited optimum, and how well each agrees with it."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from tl_core.runs.spec import RunSpec
 
 
 class QueueOfCars:
-    name, title, paper = "queue-of-cars", "Queue of Cars", "Fig. 3, section 2.3"
+    name, title, paper = "queue-of-cars", "Queue of Cars", "Fig. 2, section 2.3"
 
     def needs(self, ctx: Context) -> list[RunSpec]:
         self.seeds = ctx.seeds_for("queue-of-cars-ppo", 1)

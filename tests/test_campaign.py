@@ -1,0 +1,112 @@
+"""The campaign: what it writes for a finished variant, that it skips it afterwards, that a
+change of the runs makes it stale, and its command's answers to bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from tl_core.campaign import runner
+from tl_core.campaign.experiments import EXPERIMENTS, Experiment, Variant
+from tl_core.checkpoints import load_checkpoint
+from tl_core.presets import PAPER_SEEDS
+from tl_core.runs import RunManager
+
+TINY = Experiment(
+    "tiny-pendulum",
+    "Fig. 4",
+    "inverted-pendulum-values",
+    ("ta", "standard"),
+    (
+        Variant(
+            "short",
+            (
+                "steps=1024",
+                "eval_every=512",
+                "rollout_steps=512",
+                "curve_eval_episodes=1",
+                "eval_episodes=1",
+            ),
+        ),
+    ),
+    "a test's budget",
+    seeds=(0, 1000),
+)
+
+
+def test_a_finished_variant_is_written_once_with_each_seeds_numbers(tmp_path):
+    out, said = tmp_path / "campaign", []
+    with RunManager(tmp_path / "runs.sqlite", workers=2) as manager:
+        [path] = runner.run(manager, [TINY], out, said.append)
+        result = json.loads(path.read_text())
+        assert path == out / "tiny-pendulum" / "short.json"
+        assert sorted((r["agent"], r["seed"]) for r in result["runs"]) == [
+            ("standard", 0),
+            ("standard", 1000),
+            ("ta", 0),
+            ("ta", 1000),
+        ]
+        specs = {(s.agent, s.seed): s for s in runner.variant_specs(TINY, TINY.variants[0])}
+        for entry in result["runs"]:
+            spec = specs[(entry["agent"], entry["seed"])]
+            assert entry["run_key"] == spec.key
+            assert [p["step"] for p in entry["curve"]] == [512, 1024]
+            assert entry["metrics"]["steps"] == 1024 and entry["metrics"]["group_size"] == 2
+            policy = load_checkpoint(out / entry["policy"])
+            assert policy["config"] == spec.config and policy["seed"] == entry["seed"]
+        assert result["code_version"]["ppo"] and result["budget"] == "a test's budget"
+        # a second call trains nothing and writes nothing
+        said.clear()
+        assert runner.run(manager, [TINY], out, said.append) == []
+        assert said == ["tiny-pendulum/short: done, skipped"]
+    [state] = runner.states(out, [TINY])
+    assert state.state == "done"
+    result["runs"][0]["run_key"] = "0" * 24  # as if other code had made it
+    path.write_text(json.dumps(result))
+    assert runner.states(out, [TINY])[0].state == "stale"
+
+
+def test_the_campaign_is_the_papers_programme():
+    names = [e.name for e in EXPERIMENTS]
+    assert names[:2] == ["fig5-photo-finish", "fig6-hopper"]  # the headline demos first
+    assert len(set(names)) == len(names)
+    assert {e.name for e in EXPERIMENTS if e.name.startswith("fig3-")} == {
+        f"fig3-{task}"
+        for task in (
+            "inverted-pendulum",
+            "inverted-double-pendulum",
+            "reacher",
+            "hopper",
+            "walker2d",
+            "halfcheetah",
+            "swimmer",
+            "ant",
+            "humanoid",
+        )
+    }
+    assert all(e.seeds == PAPER_SEEDS for e in EXPERIMENTS)
+    photo_finish = EXPERIMENTS[0]
+    specs = [s for v in photo_finish.variants for s in runner.variant_specs(photo_finish, v)]
+    assert {(s.config["gamma"], s.config["time_limit"], s.config["steps"]) for s in specs} == {
+        (0.99, 300, 2_000_000),
+        (1.0, 300, 2_000_000),
+    }
+
+
+def tl(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "tl_core.cli", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_campaign_status_estimates_and_rejects_unknown_experiments(tmp_path):
+    status = tl("campaign", "status", "fig5-photo-finish", "--out", str(tmp_path), "--json")
+    assert status.returncode == 0, status.stderr
+    report = json.loads(status.stdout)
+    assert [v["state"] for v in report["variants"]] == ["missing", "missing"]
+    assert report["steps_left"] == 80_000_000 and report["hours"] > 0
+    unknown = tl("campaign", "run", "fig99", "--out", str(tmp_path))
+    assert unknown.returncode == 2 and "unknown experiment 'fig99'" in unknown.stderr
+    workers = tl("campaign", "status", "--workers", "0", "--out", str(tmp_path))
+    assert workers.returncode == 2 and "--workers" in workers.stderr

@@ -1,0 +1,134 @@
+"""What the campaign trains: each experiment of the paper as presets, agents and variants.
+
+The budgets are read off the paper's figures where their axes show them; where the text is
+silent the campaign uses 2M steps for the photo finish, 3M for Fig. 6's tasks and 1M for the
+TA tasks of Fig. 3, and says so (`budget`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tl_core.presets import PAPER_SEEDS
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One setting of an experiment: overrides of its preset (`tl train --set` syntax)."""
+
+    name: str  # a file name: letters, digits, "-", "." and "_"
+    overrides: tuple[str, ...]
+    agents: tuple[str, ...] | None = None  # None: the experiment's agents
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    figure: str  # the paper's figure, in the LaTeX source's numbering
+    preset: str
+    agents: tuple[str, ...]
+    variants: tuple[Variant, ...]
+    budget: str  # where the number of training steps comes from
+    seeds: tuple[int, ...] = PAPER_SEEDS
+    ship_policies: bool = True  # each run's final policy goes to static/ (demos, re-measuring)
+
+    def agents_of(self, variant: Variant) -> tuple[str, ...]:
+        return variant.agents if variant.agents is not None else self.agents
+
+
+def _gammas(steps: int, *extra: str) -> tuple[Variant, ...]:
+    return tuple(
+        Variant(f"gamma{gamma}", (f"gamma={gamma}", f"steps={steps}", *extra))
+        for gamma in ("0.99", "1")
+    )
+
+
+FIG3_CHEAP = (
+    "inverted-pendulum",
+    "inverted-double-pendulum",
+    "reacher",
+    "hopper",
+    "walker2d",
+    "halfcheetah",
+    "swimmer",
+)
+FIG3_COSTLY = ("ant", "humanoid")
+FIG3_BUDGET = (
+    "1M steps: the text gives no budget for these tasks. The nine tasks are our reading: the "
+    "text names Reacher, Walker2d, Humanoid and InvertedPendulum, the rest is the standard "
+    "Gym MuJoCo set of the paper's time."
+)
+FIG6_BUDGET = "3M steps: the text gives no budget for Fig. 6's tasks."
+
+
+def _fig3(task: str, seeds: tuple[int, ...] = PAPER_SEEDS) -> Experiment:
+    return Experiment(
+        f"fig3-{task}",
+        "Fig. 3",
+        task,
+        ("ta", "standard"),
+        _gammas(1_000_000),
+        FIG3_BUDGET,
+        seeds,
+        ship_policies=False,  # curves and metrics: 360 policies would not fit static/
+    )
+
+
+EXPERIMENTS: tuple[Experiment, ...] = (
+    Experiment(
+        "fig5-photo-finish",
+        "Fig. 5",
+        "hopper-photo-finish",
+        ("ta", "standard"),
+        _gammas(2_000_000),
+        "2M steps: the text gives no budget for the photo finish.",
+    ),
+    Experiment(
+        "fig6-hopper",
+        "Fig. 6",
+        "hopper-peb",
+        ("peb", "standard"),
+        (
+            Variant("T200", ("time_limit=200", "steps=3000000")),
+            Variant("T300", ("time_limit=300", "steps=3000000")),
+            Variant("T1000", ("time_limit=1000", "steps=3000000"), agents=("standard",)),
+        ),
+        FIG6_BUDGET,
+    ),
+    *(_fig3(task) for task in FIG3_CHEAP),
+    Experiment(
+        "fig4-inverted-pendulum",
+        "Fig. 4",
+        "inverted-pendulum-values",
+        ("ta", "standard"),
+        (Variant("preset", ()),),
+        "the preset's 300k steps: the pendulum balances long before.",
+    ),
+    Experiment(
+        "fig2-queue-of-cars",
+        "Fig. 2",
+        "queue-of-cars-ppo",
+        ("ta", "standard"),
+        (Variant("preset", ()),),
+        "the preset's 400k steps.",
+    ),
+    Experiment(
+        "fig6-walker",
+        "Fig. 6",
+        "walker-peb",
+        ("peb", "standard"),
+        (Variant("T300", ("time_limit=300", "steps=3000000")),),
+        FIG6_BUDGET,
+    ),
+    Experiment(
+        "fig6-cube-pusher",
+        "Fig. 6",
+        "cube-pusher-peb",
+        ("peb", "standard"),
+        (Variant("T50", ("time_limit=50", "steps=3000000")),),
+        FIG6_BUDGET,
+    ),
+    *(_fig3(task) for task in FIG3_COSTLY),
+)
+
+BY_NAME = {experiment.name: experiment for experiment in EXPERIMENTS}

@@ -1,0 +1,219 @@
+"""Train the campaign's missing variants and write each one under `static/campaign/` as it
+finishes.
+
+A variant is done when `<out>/<experiment>/<variant>.json` holds exactly the run keys today's
+code gives it: a change of the numbers (a new `ALGORITHM_VERSIONS` entry, other settings)
+makes it stale, and it is trained again. The file has, per run, its agent, seed, key, final
+metrics and learning curve; next to it, `policies/` holds each run's final policy (without
+its training state) where the experiment ships policies, for the demos and for re-measuring.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tl_core.campaign.experiments import Experiment, Variant
+from tl_core.runs.spec import RunSpec, specs_for
+from tl_core.time_limits import Switches
+
+CURVE_KEYS = ("step", "return", "discounted_return", "length", "training_return")
+# steps a second of one worker training a group of 10 Hopper seeds (bench/ppo_throughput.py),
+# for estimates before the campaign has measured its own
+DEFAULT_WORKER_RATE = 7000.0
+# Ant and Humanoid cost this many Hopper steps a step
+STEP_COST = {"ant": 3.0, "humanoid": 4.0}
+
+Say = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class VariantState:
+    experiment: Experiment
+    variant: Variant
+    specs: tuple[RunSpec, ...]
+    state: str  # "done", "stale" (made by other code or settings) or "missing"
+
+    @property
+    def steps(self) -> int:
+        return sum(int(spec.config["steps"]) for spec in self.specs)
+
+
+def variant_specs(experiment: Experiment, variant: Variant) -> list[RunSpec]:
+    """Every run of a variant, all its agents and seeds, with today's keys."""
+    from tl_core.presets import get_preset, resolve
+
+    preset = get_preset(experiment.preset)
+    config, _ = resolve(preset, list(variant.overrides))
+    return [
+        spec
+        for agent in experiment.agents_of(variant)
+        for spec in specs_for(
+            preset.name, preset.kind, config, Switches.parse(agent), experiment.seeds
+        )
+    ]
+
+
+def result_path(out: Path, experiment: Experiment, variant: Variant) -> Path:
+    return out / experiment.name / f"{variant.name}.json"
+
+
+def load_result(path: Path) -> dict[str, Any] | None:
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, json.JSONDecodeError) as error:
+        raise RuntimeError(f"{path} cannot be read: {error}") from None
+
+
+def states(out: Path, experiments: Sequence[Experiment]) -> list[VariantState]:
+    found = []
+    for experiment in experiments:
+        for variant in experiment.variants:
+            specs = tuple(variant_specs(experiment, variant))
+            result = load_result(result_path(out, experiment, variant))
+            if result is None:
+                state = "missing"
+            else:
+                stored = {run["run_key"] for run in result["runs"]}
+                state = "done" if stored == {spec.key for spec in specs} else "stale"
+            found.append(VariantState(experiment, variant, specs, state))
+    return found
+
+
+def run(manager, experiments: Sequence[Experiment], out: Path, say: Say = print) -> list[Path]:
+    """Train every variant that is not done (all at once: the manager queues them as seed
+    groups, in this order) and write each as soon as all its runs are done."""
+    found = states(out, experiments)
+    todo = [s for s in found if s.state != "done"]
+    for done in (s for s in found if s.state == "done"):
+        say(f"{done.experiment.name}/{done.variant.name}: done, skipped")
+    if not todo:
+        return []
+    submitted = [manager.submit(list(item.specs)) for item in todo]  # reused runs: at once
+    written = []
+    for item, submissions in zip(todo, submitted, strict=True):
+        run_ids = [s.run_id for s in submissions]
+        label = f"{item.experiment.name}/{item.variant.name}"
+        say(f"{label}: {len(run_ids)} runs, {item.steps:,} steps")
+        statuses = manager.wait(run_ids)
+        failed = [r for r in run_ids if statuses[r] != "done"]
+        if failed:
+            errors = sorted({str(manager.get(r)["error"]) for r in failed})
+            say(f"{label}: {len(failed)} runs did not finish ({'; '.join(errors)}); not written")
+            continue
+        path = export(manager, item, run_ids, out)
+        say(f"{label}: written to {path}")
+        written.append(path)
+    return written
+
+
+def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Path:
+    from tl_core.shipped import code_version
+
+    path = result_path(out, item.experiment, item.variant)
+    runs = []
+    for spec, run_id in zip(item.specs, run_ids, strict=True):
+        run = manager.get(run_id)
+        entry = {
+            "agent": spec.agent,
+            "seed": spec.seed,
+            "run_key": spec.key,
+            "metrics": run["metrics"],
+            "curve": [_point(p) for p in manager.curve(run_id)],
+        }
+        if item.experiment.ship_policies:
+            entry["policy"] = _ship_policy(run, spec, path.parent).relative_to(out).as_posix()
+        runs.append(entry)
+    result = {
+        "experiment": item.experiment.name,
+        "figure": item.experiment.figure,
+        "variant": item.variant.name,
+        "preset": item.experiment.preset,
+        "overrides": list(item.variant.overrides),
+        "budget": item.experiment.budget,
+        "command": f"tl campaign run {item.experiment.name}",
+        "code_version": code_version(),
+        "made": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "config": {
+            agent: next(spec.config for spec in item.specs if spec.agent == agent)
+            for agent in item.experiment.agents_of(item.variant)
+        },
+        "runs": runs,
+    }
+    _write_atomically(path, json.dumps(result, indent=1, allow_nan=False) + "\n")
+    return path
+
+
+def _point(point: dict[str, Any]) -> dict[str, Any]:
+    return {key: _rounded(point.get(key)) for key in CURVE_KEYS}
+
+
+def _rounded(value: Any) -> Any:
+    return round(float(value), 4) if isinstance(value, int | float) else value
+
+
+def _ship_policy(run: dict[str, Any], spec: RunSpec, folder: Path) -> Path:
+    """The run's final policy alone (no optimiser state): a small file to play and measure."""
+    from tl_core.checkpoints import load_checkpoint, save_checkpoint
+
+    if not run.get("checkpoint"):
+        raise RuntimeError(f"run {run['id']} ({spec.agent} seed {spec.seed}) has no checkpoint")
+    checkpoint = load_checkpoint(run["checkpoint"])
+    name = f"{spec.agent.replace('+', '-')}-seed{spec.seed}.pt"
+    return save_checkpoint(
+        folder / "policies" / name,
+        config=spec.config,
+        agent=spec.agent,
+        seed=spec.seed,
+        policy=checkpoint["policy"],
+        training_state=None,
+        metrics=checkpoint["metrics"],
+    )
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(text)
+    os.replace(temporary, path)
+
+
+def estimate(items: Sequence[VariantState], out: Path, workers: int) -> dict[str, Any]:
+    """Steps left (in Hopper steps, Ant and Humanoid weighted) and hours at the rate the
+    campaign has measured so far (or `DEFAULT_WORKER_RATE` per worker)."""
+    left = sum(
+        item.steps * STEP_COST.get(item.experiment.preset, 1.0)
+        for item in items
+        if item.state != "done"
+    )
+    rate = measured_rate(items, out) or DEFAULT_WORKER_RATE
+    per_second = rate * max(1, workers)
+    return {
+        "steps_left": int(left),
+        "steps_per_second": per_second,
+        "hours": left / per_second / 3600,
+    }
+
+
+def measured_rate(items: Sequence[VariantState], out: Path) -> float | None:
+    """Steps a second of one worker, over the written variants' runs (a group's members share
+    a worker: its rate is a member's times the group size)."""
+    steps = seconds = 0.0
+    for item in items:
+        if item.state != "done":
+            continue
+        result = load_result(result_path(out, item.experiment, item.variant)) or {"runs": []}
+        for entry in result["runs"]:
+            metrics = entry["metrics"]
+            group = max(1, int(metrics.get("group_size", 1)))
+            if metrics.get("seconds"):
+                steps += metrics["steps"]
+                seconds += metrics["seconds"] / group
+    return steps / seconds if seconds else None
