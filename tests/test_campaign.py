@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 
 from tl_core.campaign import runner
 from tl_core.campaign.experiments import EXPERIMENTS, Experiment, Variant
@@ -110,3 +111,41 @@ def test_campaign_status_estimates_and_rejects_unknown_experiments(tmp_path):
     assert unknown.returncode == 2 and "unknown experiment 'fig99'" in unknown.stderr
     workers = tl("campaign", "status", "--workers", "0", "--out", str(tmp_path))
     assert workers.returncode == 2 and "--workers" in workers.stderr
+
+
+def test_an_interrupted_variant_goes_on_from_its_checkpoints_as_groups(tmp_path):
+    others = tuple(o for o in TINY.variants[0].overrides if not o.startswith("steps="))
+    longer = Variant("longer", ("steps=8192", *others))
+    experiment = Experiment(
+        "tiny-pendulum", "Fig. 4", TINY.preset, TINY.agents, (longer,), "a test's budget",
+        seeds=(0, 1000),
+    )  # fmt: skip
+    out, said = tmp_path / "campaign", []
+    first = RunManager(tmp_path / "runs.sqlite", workers=2)
+    [item] = runner.states(out, [experiment])
+    run_ids = runner.start(first, item, said.append)
+    deadline = time.monotonic() + 120
+    while not all(first.get(r)["checkpoint"] for r in run_ids):
+        assert time.monotonic() < deadline, "no checkpoints"
+        time.sleep(0.1)
+    first.close()  # as a killed campaign: the runs are failed, their checkpoints stay
+    statuses = [first_status(tmp_path, r) for r in run_ids]
+    assert statuses == ["failed"] * 4, statuses
+    with RunManager(tmp_path / "runs.sqlite", workers=2) as manager:
+        [path] = runner.run(manager, [experiment], out, said.append)
+    assert any("go on from step" in line for line in said), said
+    result = json.loads(path.read_text())
+    assert sorted(r["seed"] for r in result["runs"]) == [0, 0, 1000, 1000]
+    for entry in result["runs"]:
+        assert [p["step"] for p in entry["curve"]] == list(range(512, 8193, 512))
+        assert entry["metrics"]["steps"] == 8192
+
+
+def first_status(tmp_path, run_id):
+    from tl_core.runs.store import RunStore
+
+    store = RunStore(tmp_path / "runs.sqlite")
+    try:
+        return store.get(run_id)["status"]
+    finally:
+        store.close()

@@ -96,11 +96,10 @@ def run(manager, experiments: Sequence[Experiment], out: Path, say: Say = print)
         say(f"{done.experiment.name}/{done.variant.name}: done, skipped")
     if not todo:
         return []
-    submitted = [manager.submit(list(item.specs)) for item in todo]  # reused runs: at once
+    started = [start(manager, item, say) for item in todo]
     written = []
-    for item, submissions in zip(todo, submitted, strict=True):
-        run_ids = [s.run_id for s in submissions]
-        label = f"{item.experiment.name}/{item.variant.name}"
+    for item, run_ids in zip(todo, started, strict=True):
+        label = _label(item)
         say(f"{label}: {len(run_ids)} runs, {item.steps:,} steps")
         statuses = manager.wait(run_ids)
         failed = [r for r in run_ids if statuses[r] != "done"]
@@ -112,6 +111,51 @@ def run(manager, experiments: Sequence[Experiment], out: Path, say: Say = print)
         say(f"{label}: written to {path}")
         written.append(path)
     return written
+
+
+def start(manager, item: VariantState, say: Say = print) -> list[str]:
+    """The run of each spec: one stored or under way is reused, one an interrupted campaign
+    left failed goes on from its last checkpoint (with the others of its group), any other is
+    new."""
+    from tl_core.checkpoints import CheckpointError, load_checkpoint
+    from tl_core.runs.manager import RunManagerError
+
+    run_ids: dict[str, str] = {}
+    groups: dict[tuple[str, int], list[str]] = {}
+    for spec in item.specs:
+        last = manager.store.latest(spec.key)
+        if (
+            manager.store.find_reusable(spec.key) is None
+            and last is not None
+            and last["status"] == "failed"
+            and last["kind"] == "ppo"
+            and last["checkpoint"]
+            and last["version"] == spec.version
+        ):
+            try:
+                step = int(load_checkpoint(last["checkpoint"])["training_state"]["steps"])
+            except (CheckpointError, KeyError):
+                continue
+            groups.setdefault((spec.agent, step), []).append(last["id"])
+            run_ids[spec.key] = last["id"]
+    for (agent, step), ids in groups.items():
+        for begin in range(0, len(ids), manager.group_size):
+            chunk = ids[begin : begin + manager.group_size]
+            try:
+                manager.resume_group(chunk)
+                say(f"{_label(item)}: {len(chunk)} {agent} runs go on from step {step:,}")
+            except (RunManagerError, CheckpointError) as error:
+                say(f"{_label(item)}: cannot resume {len(chunk)} {agent} runs ({error})")
+                for key in [k for k, v in run_ids.items() if v in chunk]:
+                    del run_ids[key]
+    fresh = [spec for spec in item.specs if spec.key not in run_ids]
+    for spec, submission in zip(fresh, manager.submit(fresh), strict=True):
+        run_ids[spec.key] = submission.run_id
+    return [run_ids[spec.key] for spec in item.specs]
+
+
+def _label(item: VariantState) -> str:
+    return f"{item.experiment.name}/{item.variant.name}"
 
 
 def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Path:

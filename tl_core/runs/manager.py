@@ -18,13 +18,14 @@ snapshot, checkpoint, done, failed, cancelled), `run_id` and the report's fields
 
 from __future__ import annotations
 
+import json
 import logging
 import queue
 import threading
 import time
 import uuid
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +34,7 @@ from tl_core.runs.store import FINAL_STATUSES, RunStore, owner_is_alive, this_pr
 
 Callback = Callable[[dict[str, Any]], None]
 log = logging.getLogger(__name__)
+INTERRUPTED_BY_CLOSE = "interrupted: the manager was closed"
 WATCH_INTERVAL = 0.5
 # PPO runs trained together in one process: ten seeds batched run several times faster per
 # run than ten processes, and a group's numbers are each run's alone (tl_core.agents.ppo)
@@ -161,6 +163,42 @@ class RunManager:
 
     def resume(self, run_id: str) -> Submission:
         """Go on with a failed PPO run from its last checkpoint."""
+        return self.resume_group([run_id])[0]
+
+    def resume_group(self, run_ids: Sequence[str]) -> list[Submission]:
+        """Go on with failed PPO runs of one config from their last checkpoints, as one seed
+        group: their checkpoints must be of the same step (a group trained together, and
+        interrupted together, checkpoints together). The environments start new episodes."""
+        from tl_core.checkpoints import load_checkpoint
+
+        runs = [self._resumable(run_id) for run_id in run_ids]
+        if not runs:
+            return []
+        states = {run["id"]: load_checkpoint(run["checkpoint"])["training_state"] for run in runs}
+        steps = {int(state["steps"]) for state in states.values()}
+        if len({json.dumps(run["config"], sort_keys=True) for run in runs}) > 1 or len(steps) > 1:
+            raise RunManagerError(
+                "runs resume together only with one config and checkpoints of one step"
+            )
+        (step,) = steps
+        members = []
+        for run in runs:
+            member = self._task_run("ppo", run["id"], run["seed"])
+            curve = [p for p in self.store.curve(run["id"]) if p["step"] <= step]
+            member["resume"] = {"checkpoint": run["checkpoint"], "curve": curve}
+            members.append(member)
+        task = {
+            "task_id": uuid.uuid4().hex[:12],
+            "kind": "ppo",
+            "config": runs[0]["config"],
+            "runs": members,
+        }
+        for run in runs:
+            self.store.requeue(run["id"], self.owner)
+        self._start(task)
+        return [Submission(run["id"], False) for run in runs]
+
+    def _resumable(self, run_id: str) -> dict[str, Any]:
         run = self._require(run_id)
         if run["kind"] != "ppo":
             raise RunManagerError(f"run {run_id} is tabular: only PPO runs resume")
@@ -173,22 +211,7 @@ class RunManager:
                 f"run {run_id} was trained by {run['version']}, this code is "
                 f"{ALGORITHM_VERSIONS['ppo']}: it cannot go on; train it again"
             )
-        task = {
-            "task_id": uuid.uuid4().hex[:12],
-            "kind": "ppo",
-            "config": run["config"],
-            "runs": [self._task_run("ppo", run_id, run["seed"])],
-            "resume": {"checkpoint": run["checkpoint"], "curve": self._curve_until(run)},
-        }
-        self.store.requeue(run_id, self.owner)
-        self._start(task)
-        return Submission(run_id, False)
-
-    def _curve_until(self, run: dict[str, Any]) -> list[dict[str, Any]]:
-        from tl_core.checkpoints import load_checkpoint
-
-        steps = int(load_checkpoint(run["checkpoint"])["training_state"]["steps"])
-        return [p for p in self.store.curve(run["id"]) if p["step"] <= steps]
+        return run
 
     def cancel(self, run_id: str) -> bool:
         """Stop a queued or running run: alone if it is one of a PPO group still training
@@ -232,6 +255,11 @@ class RunManager:
                 store.finish(run_id, "done", metrics=message["metrics"])
             elif kind == "failed":
                 store.finish(run_id, "failed", error=message["error"])
+            elif kind == "cancelled" and self._closing.is_set():
+                # the workers stop because this manager closes, not because of a request:
+                # the run can go on from its checkpoint later (`resume`), as after a crash
+                kind, message = "failed", {**message, "type": "failed"}
+                store.finish(run_id, "failed", error=INTERRUPTED_BY_CLOSE)
             elif kind == "cancelled":
                 store.finish(run_id, "cancelled", error="cancelled")
         except Exception as error:  # a store that cannot be written fails the run, loudly
@@ -417,7 +445,7 @@ class RunManager:
         with self._lock:
             open_runs = list(self._task_of_run)
         for run_id in open_runs:
-            self.store.fail_if_active(run_id, "interrupted: the manager was closed")
+            self.store.fail_if_active(run_id, INTERRUPTED_BY_CLOSE)
         self.store.close()
 
     def __enter__(self) -> RunManager:

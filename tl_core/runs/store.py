@@ -285,6 +285,11 @@ class RunStore:
                 return run
         return None
 
+    def latest(self, key: str) -> dict[str, Any] | None:
+        """The newest run with this key, whatever its status."""
+        rows = self._read("SELECT * FROM runs WHERE key = ? ORDER BY created DESC LIMIT 1", (key,))
+        return _run(rows[0]) if rows else None
+
     def get(self, run_id: str) -> dict[str, Any] | None:
         rows = self._read("SELECT * FROM runs WHERE id = ?", (run_id,))
         return _run(rows[0]) if rows else None

@@ -184,7 +184,7 @@ def _ppo(
         stopped.add(m)
         emit({"type": "failed", "run_id": runs[m]["run_id"], "error": error})
 
-    members = [_member(task, run) for run in runs]
+    members = [_member(run) for run in runs]
     results = train_ppo_group(
         config, members, on_progress, on_update, members_to_stop, on_member_failed
     )
@@ -193,14 +193,14 @@ def _ppo(
             _emit_result(emit, run["run_id"], result)
 
 
-def _member(task: dict[str, Any], run: dict[str, Any]):
+def _member(run: dict[str, Any]):
     """A run as a member of the group; a resumed run goes on from its checkpoint and curve."""
     from tl_core.agents.ppo_config import CURVE_KEYS
     from tl_core.checkpoints import load_checkpoint
     from tl_core.train_ppo import Member
 
     final_path = Path(run["checkpoint_dir"]) / "final.pt"
-    resume = task.get("resume")
+    resume = run.get("resume")
     if not resume:
         return Member(run["seed"], final_path)
     checkpoint = load_checkpoint(resume["checkpoint"])
