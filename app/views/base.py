@@ -313,6 +313,29 @@ class View:
         self._tickers.append(ticker)
         ticker.start()
 
+    def animate_lanes(
+        self,
+        play_box: Any,
+        lanes: dict[str, Any],
+        frame_seconds: float,
+        step_seconds: float,
+        step: Callable[[str, Any, float], None],
+    ) -> None:
+        """Every lane's `frame(now)` each frame, and `step(label, lane, now)` for each lane
+        every `step_seconds` while `play_box` is ticked (`start_ticker`)."""
+
+        def frame(now: float) -> None:
+            for lane in lanes.values():
+                lane.frame(now)
+
+        def step_all(now: float) -> None:
+            for label, lane in lanes.items():
+                step(label, lane, now)
+
+        self.start_ticker(
+            play_box, frame_seconds, frame, step_seconds=step_seconds, on_step=step_all
+        )
+
     def lay_out_lanes(
         self, lanes: dict[str, Any], spacing: float, make: Callable[[str, float], Any]
     ) -> None:

@@ -42,13 +42,7 @@ class LastMomentView(View):
         self.plot = self.gui.add_plotly(p_jump_figure([], int(self.config.time_limit)), aspect=1.2)
         self.stages: dict[str, Stage] = {}
         self._figure_key: tuple | None = None
-        self.start_ticker(
-            self.play_box,
-            FRAME_SECONDS,
-            self._frame,
-            step_seconds=STEP_SECONDS,
-            on_step=self._step_episodes,
-        )
+        self.animate_lanes(self.play_box, self.stages, FRAME_SECONDS, STEP_SECONDS, self._step)
 
     # -- layout -----------------------------------------------------------------------------
 
@@ -101,14 +95,6 @@ class LastMomentView(View):
             self.plot.figure = p_jump_figure(curves, limit)
 
     # -- the episodes, one step every STEP_SECONDS -------------------------------------------
-
-    def _frame(self, now: float) -> None:
-        for stage in self.stages.values():
-            stage.frame(now)
-
-    def _step_episodes(self, now: float) -> None:
-        for label, stage in self.stages.items():
-            self._step(label, stage, now)
 
     def _step(self, label: str, stage: Stage, now: float) -> None:
         limit = int(self.config.time_limit)

@@ -63,13 +63,7 @@ class QueueOfCarsView(View):
         self._figure: tuple | None = None  # the newest (panels, hopeless, limit, title)
         self._send_figure = Throttle(self._publish_figure, 1.0 / FIGURE_SECONDS)
         self._rng = np.random.default_rng(0)
-        self.start_ticker(
-            self.play_box,
-            FRAME_SECONDS,
-            self._frame,
-            step_seconds=STEP_SECONDS,
-            on_step=self._step_episodes,
-        )
+        self.animate_lanes(self.play_box, self.roads, FRAME_SECONDS, STEP_SECONDS, self._step)
 
     def _choose_learner(self) -> None:
         preset = LEARNERS.get(str(self.learner.value))
@@ -149,14 +143,6 @@ class QueueOfCarsView(View):
             self.plot.figure = heatmap_figure(*figure)
 
     # -- the episodes, one step every STEP_SECONDS -------------------------------------------
-
-    def _frame(self, now: float) -> None:
-        for road in self.roads.values():
-            road.frame(now)
-
-    def _step_episodes(self, now: float) -> None:
-        for label, road in self.roads.items():
-            self._step(label, road, now)
 
     def _step(self, label: str, road: Road, now: float) -> None:
         runs = self.per_seed.get(label) or []
