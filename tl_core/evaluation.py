@@ -1,5 +1,9 @@
 """Evaluate a policy: deterministic actions, fresh episodes, the paper's measures.
 
+Actions are the policy's mean (or most likely choice); with `sampled=True` they are drawn from
+its distribution instead, with a generator seeded from the episode's seed (`action_rng`), so a
+sampled evaluation is as repeatable as a deterministic one.
+
 Per episode: the return (sum of rewards; for the cube pusher, the targets reached), the
 discounted return (gamma^t weighting, the measure of Fig. 6 for Hopper and Walker), the
 length, and for MuJoCo tasks the final pose (`qpos` at the last step: Fig. 5's photo finish).
@@ -9,6 +13,7 @@ nearly the environment's own rate.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
 from typing import Any
 
@@ -18,15 +23,26 @@ from tl_core.agents.policy import NumpyActorCritic
 from tl_core.envs.factory import make_env
 
 EVAL_SEED_OFFSET = 1_000_000  # evaluation episodes never reuse a training episode's seed
+# the sampled actions' stream is spawned from the episode's seed, apart from the stream that
+# Gymnasium seeds with the same number for the environment's own randomness
+ACTION_STREAM = 1
 
 
-def run_episode(policy: NumpyActorCritic, env, gamma: float, seed: int) -> dict[str, Any]:
+def action_rng(seed: int) -> np.random.Generator:
+    """The generator of an episode's sampled actions."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(ACTION_STREAM,)))
+
+
+def run_episode(
+    policy: NumpyActorCritic, env, gamma: float, seed: int, sampled: bool = False
+) -> dict[str, Any]:
     obs, _ = env.reset(seed=seed)
     total = discounted = 0.0
     discount = 1.0
     length = 0
     terminated = truncated = False
-    act, step = policy.act, env.step
+    act = functools.partial(policy.sample, rng=action_rng(seed)) if sampled else policy.act
+    step = env.step
     while not (terminated or truncated):
         obs, reward, terminated, truncated, _ = step(act(obs))
         total += reward
@@ -56,12 +72,13 @@ def evaluate(
     seed: int,
     gamma: float,
     env_kwargs: Mapping[str, Any] | None = None,
+    sampled: bool = False,
 ) -> dict[str, Any]:
-    """Mean measures over `episodes` episodes, and each episode's."""
+    """Mean measures over `episodes` episodes, and each episode's (`"episodes"`)."""
     env = make_env(env_id, time_limit, time_aware, env_kwargs)
     try:
         first = seed + EVAL_SEED_OFFSET
-        runs = [run_episode(policy, env, gamma, first + i) for i in range(episodes)]
+        runs = [run_episode(policy, env, gamma, first + i, sampled) for i in range(episodes)]
     finally:
         env.close()
     returns = np.array([r["return"] for r in runs])

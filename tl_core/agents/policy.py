@@ -200,6 +200,18 @@ class NumpyActorCritic:
             return out.argmax(-1)
         return np.clip(out, self._low, self._high).astype(np.float32)
 
+    def sample(self, raw_obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """An action drawn from the policy's distribution with `rng`, as in training: the mean
+        plus std times Gaussian noise, clipped to the bounds as the rollout's environments clip
+        it, or a choice drawn by its probability (`GroupActor.act`, one member)."""
+        out = self.policy_output(self.normalizer(raw_obs))
+        if self.action.discrete:
+            cumulative = np.cumsum(np.exp(log_softmax(out)), axis=-1)
+            draw = rng.random((*out.shape[:-1], 1))
+            return np.minimum((cumulative < draw).sum(-1), self.action.size - 1)
+        drawn = out + np.exp(self.log_std) * rng.standard_normal(out.shape)
+        return np.clip(drawn, self._low, self._high).astype(np.float32)
+
     def value_of(self, raw_obs: np.ndarray) -> np.ndarray:
         return self.value(self.normalizer(raw_obs))
 
