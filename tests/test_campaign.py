@@ -86,7 +86,10 @@ def test_the_campaign_is_the_papers_programme():
             "humanoid",
         )
     }
-    assert all(e.seeds == PAPER_SEEDS for e in EXPERIMENTS)
+    # the paper's seeds for every PPO task; Fig. 7 averages its own 30 seeds, 0..29
+    assert all(e.seeds == PAPER_SEEDS for e in EXPERIMENTS if e.name != "fig7-replay")
+    assert next(e for e in EXPERIMENTS if e.name == "fig7-replay").seeds == tuple(range(30))
+    assert {e.figure for e in EXPERIMENTS} == {f"Fig. {n}" for n in range(1, 8)} | {"section 2.1"}
     photo_finish = EXPERIMENTS[0]
     specs = [s for v in photo_finish.variants for s in runner.variant_specs(photo_finish, v)]
     assert {(s.config["gamma"], s.config["time_limit"], s.config["steps"]) for s in specs} == {
@@ -149,3 +152,74 @@ def first_status(tmp_path, run_id):
         return store.get(run_id)["status"]
     finally:
         store.close()
+
+
+TINY_TABLES = Experiment(
+    "tiny-two-goal",
+    "Fig. 1",
+    "two-goal-gridworld",
+    ("standard", "ta"),
+    (Variant("short", ("steps=40",)), Variant("shorter", ("steps=20",))),
+    "a test's budget",
+    seeds=(0, 1000),
+)
+TINY_HOPPER = Experiment(
+    "tiny-photo-finish",
+    "Fig. 5",
+    "hopper-photo-finish",
+    ("ta",),
+    (
+        Variant(
+            "short",
+            ("steps=512", "eval_every=512", "rollout_steps=512", "curve_eval_episodes=1"),
+        ),
+    ),
+    "a test's budget",
+    seeds=(0, 1000),
+    measure="photo-finish",
+)
+
+
+def test_tabular_variants_ship_their_tables_apart_and_read_back_by_run_key(tmp_path):
+    from tl_core.campaign.results import CampaignResults
+
+    out = tmp_path / "campaign"
+    with RunManager(tmp_path / "runs.sqlite", workers=1) as manager:
+        paths = runner.run(manager, [TINY_TABLES], out, lambda line: None)
+        assert [p.name for p in paths] == ["short.json", "shorter.json"]
+        committed = CampaignResults(out)
+        for variant in TINY_TABLES.variants:
+            for spec in runner.variant_specs(TINY_TABLES, variant):
+                run = committed.get(spec.key)
+                assert run is not None and run.variant == variant.name
+                _, arrays = manager.latest_snapshot(manager.store.latest(spec.key)["id"])
+                assert (run.table() == arrays["q"]).all()
+        # two variants of one agent and seed are two files, not one overwritten
+        tables = sorted(p.relative_to(out).as_posix() for p in out.rglob("*.npy"))
+        assert len(tables) == 8 and "tiny-two-goal/tables/shorter/ta-seed1000.npy" in tables
+
+
+def test_a_measured_experiment_stores_each_policys_evaluation_and_measures_what_lacks_one(
+    tmp_path,
+):
+    out = tmp_path / "campaign"
+    with RunManager(tmp_path / "runs.sqlite", workers=1) as manager:
+        [path] = runner.run(manager, [TINY_HOPPER], out, lambda line: None)
+    result = json.loads(path.read_text())
+    for entry in result["runs"]:
+        record = entry["evaluation"]
+        assert len(record["episodes"]) == 10 and record["time_limit"] == 300
+        assert all(e["end_step"] <= 300 for e in record["episodes"])
+        assert record["photo_finish"] in (True, False)
+    # a variant written without its evaluations is "unmeasured" and measured, not retrained
+    first = [entry.pop("evaluation") for entry in result["runs"]]
+    path.write_text(json.dumps(result))
+    assert runner.states(out, [TINY_HOPPER])[0].state == "unmeasured"
+    with RunManager(tmp_path / "other.sqlite", workers=1) as manager:
+        said: list[str] = []
+        runner.run(manager, [TINY_HOPPER], out, said.append)
+        assert manager.store.list() == []  # nothing trained
+    assert runner.states(out, [TINY_HOPPER])[0].state == "done"
+    # the same numbers again: the evaluation episodes' seeds are fixed
+    assert [e["evaluation"] for e in json.loads(path.read_text())["runs"]] == first
+    assert said[0] == "tiny-photo-finish/short: measuring (photo-finish)"

@@ -30,7 +30,9 @@ class Experiment:
     variants: tuple[Variant, ...]
     budget: str  # where the number of training steps comes from
     seeds: tuple[int, ...] = PAPER_SEEDS
-    ship_policies: bool = True  # each run's final policy goes to static/ (demos, re-measuring)
+    # each run's final policy (PPO) or Q table (tabular) goes to static/ (demos, re-measuring)
+    ship_policies: bool = True
+    measure: str | None = None  # the evaluation its claim is judged by (`campaign.measures`)
 
     def agents_of(self, variant: Variant) -> tuple[str, ...]:
         return variant.agents if variant.agents is not None else self.agents
@@ -74,6 +76,41 @@ def _fig3(task: str, seeds: tuple[int, ...] = PAPER_SEEDS) -> Experiment:
     )
 
 
+TABULAR_BUDGET = "the preset's budget: the tables reach the exact fixed points within 1%."
+
+# Seconds of tabular Q-learning each: `tl reproduce` reads them from static/ like the rest.
+TABULAR = (
+    Experiment(
+        "fig1-two-goal",
+        "Fig. 1",
+        "two-goal-gridworld",
+        ("standard", "ta", "peb"),
+        (Variant("preset", ()),),
+        TABULAR_BUDGET,
+    ),
+    Experiment(
+        "last-moment",
+        "section 2.1",
+        "last-moment",
+        ("standard", "ta"),
+        tuple(Variant(f"T{limit}", (f"time_limit={limit}",)) for limit in (2, 3, 5)),
+        TABULAR_BUDGET,
+    ),
+    Experiment(
+        "fig7-replay",
+        "Fig. 7",
+        "difficult-gridworld-replay",
+        ("standard", "peb"),
+        tuple(
+            Variant(f"buffer{size}", (f"replay_capacity={size}",))
+            for size in (100, 1_000, 10_000, 100_000)
+        ),
+        "the preset's 30,000 steps and its 30 seeds, 0..29.",
+        seeds=tuple(range(30)),
+        ship_policies=False,  # the figure draws the curves of the greedy policy's return
+    ),
+)
+
 EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment(
         "fig5-photo-finish",
@@ -82,6 +119,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         ("ta", "standard"),
         _gammas(2_000_000),
         "2M steps: the text gives no budget for the photo finish.",
+        measure="photo-finish",
     ),
     Experiment(
         "fig6-hopper",
@@ -94,6 +132,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Variant("T1000", ("time_limit=1000", "steps=3000000"), agents=("standard",)),
         ),
         FIG6_BUDGET,
+        measure="survival",
     ),
     *(_fig3(task) for task in FIG3_CHEAP),
     Experiment(
@@ -119,6 +158,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         ("peb", "standard"),
         (Variant("T300", ("time_limit=300", "steps=3000000")),),
         FIG6_BUDGET,
+        measure="survival",
     ),
     Experiment(
         "fig6-cube-pusher",
@@ -127,8 +167,10 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         ("peb", "standard"),
         (Variant("T50", ("time_limit=50", "steps=3000000")),),
         FIG6_BUDGET,
+        measure="targets",
     ),
     *(_fig3(task) for task in FIG3_COSTLY),
+    *TABULAR,
 )
 
 BY_NAME = {experiment.name: experiment for experiment in EXPERIMENTS}

@@ -5,7 +5,8 @@ A variant is done when `<out>/<experiment>/<variant>.json` holds exactly the run
 code gives it: a change of the numbers (a new `ALGORITHM_VERSIONS` entry, other settings)
 makes it stale, and it is trained again. The file has, per run, its agent, seed, key, final
 metrics and learning curve; next to it, `policies/` holds each run's final policy (without
-its training state) where the experiment ships policies, for the demos and for re-measuring.
+its training state) where the experiment ships policies, for the demos and for re-measuring:
+`policies/<variant>/<agent>-seed<seed>.pt` (tabular runs: their Q table, `tables/<variant>/`).
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ class VariantState:
     experiment: Experiment
     variant: Variant
     specs: tuple[RunSpec, ...]
-    state: str  # "done", "stale" (made by other code or settings) or "missing"
+    # "done", "unmeasured" (trained, its claim's evaluations not yet run), "stale" (made by
+    # other code or settings) or "missing"
+    state: str
 
     @property
     def steps(self) -> int:
@@ -82,7 +85,12 @@ def states(out: Path, experiments: Sequence[Experiment]) -> list[VariantState]:
                 state = "missing"
             else:
                 stored = {run["run_key"] for run in result["runs"]}
-                state = "done" if stored == {spec.key for spec in specs} else "stale"
+                if stored != {spec.key for spec in specs}:
+                    state = "stale"
+                elif experiment.measure and any("evaluation" not in r for r in result["runs"]):
+                    state = "unmeasured"
+                else:
+                    state = "done"
             found.append(VariantState(experiment, variant, specs, state))
     return found
 
@@ -91,13 +99,15 @@ def run(manager, experiments: Sequence[Experiment], out: Path, say: Say = print)
     """Train every variant that is not done (all at once: the manager queues them as seed
     groups, in this order) and write each as soon as all its runs are done."""
     found = states(out, experiments)
-    todo = [s for s in found if s.state != "done"]
+    todo = [s for s in found if s.state in ("missing", "stale")]
     for done in (s for s in found if s.state == "done"):
         say(f"{done.experiment.name}/{done.variant.name}: done, skipped")
-    if not todo:
-        return []
     started = [start(manager, item, say) for item in todo]
     written = []
+    for item in (s for s in found if s.state == "unmeasured"):
+        say(f"{_label(item)}: measuring ({item.experiment.measure})")
+        written.append(measure_variant(item, out))
+        say(f"{_label(item)}: measured, written to {written[-1]}")
     for item, run_ids in zip(todo, started, strict=True):
         label = _label(item)
         say(f"{label}: {len(run_ids)} runs, {item.steps:,} steps")
@@ -108,6 +118,9 @@ def run(manager, experiments: Sequence[Experiment], out: Path, say: Say = print)
             say(f"{label}: {len(failed)} runs did not finish ({'; '.join(errors)}); not written")
             continue
         path = export(manager, item, run_ids, out)
+        if item.experiment.measure:
+            say(f"{label}: measuring ({item.experiment.measure})")
+            measure_variant(item, out)
         say(f"{label}: written to {path}")
         written.append(path)
     return written
@@ -172,8 +185,12 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
             "metrics": run["metrics"],
             "curve": [_point(p) for p in manager.curve(run_id)],
         }
-        if item.experiment.ship_policies:
-            entry["policy"] = _ship_policy(run, spec, path.parent).relative_to(out).as_posix()
+        if item.experiment.ship_policies and spec.kind == "tabular":
+            table = _ship_table(manager, run, spec, path.parent / "tables" / item.variant.name)
+            entry["table"] = table.relative_to(out).as_posix()
+        elif item.experiment.ship_policies:
+            policy = _ship_policy(run, spec, path.parent / "policies" / item.variant.name)
+            entry["policy"] = policy.relative_to(out).as_posix()
         runs.append(entry)
     result = {
         "experiment": item.experiment.name,
@@ -195,6 +212,27 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
     return path
 
 
+def measure_variant(item: VariantState, out: Path) -> Path:
+    """Run the claim's evaluation (`campaign.measures`) on each shipped policy of a written
+    variant that has none yet, and write the variant again after each one (an interrupted
+    measuring loses at most one policy's evaluation)."""
+    from tl_core.campaign.measures import MEASURES
+    from tl_core.checkpoints import load_checkpoint
+
+    measure = MEASURES[item.experiment.measure]
+    path = result_path(out, item.experiment, item.variant)
+    result = load_result(path)
+    if result is None:
+        raise RuntimeError(f"{path} is missing: nothing to measure")
+    for entry in result["runs"]:
+        if "evaluation" in entry:
+            continue
+        checkpoint = load_checkpoint(out / entry["policy"])
+        entry["evaluation"] = measure(checkpoint["policy"], checkpoint["config"])
+        _write_atomically(path, json.dumps(result, indent=1, allow_nan=False) + "\n")
+    return path
+
+
 def _point(point: dict[str, Any]) -> dict[str, Any]:
     return {key: _rounded(point.get(key)) for key in CURVE_KEYS}
 
@@ -212,7 +250,7 @@ def _ship_policy(run: dict[str, Any], spec: RunSpec, folder: Path) -> Path:
     checkpoint = load_checkpoint(run["checkpoint"])
     name = f"{spec.agent.replace('+', '-')}-seed{spec.seed}.pt"
     return save_checkpoint(
-        folder / "policies" / name,
+        folder / name,
         config=spec.config,
         agent=spec.agent,
         seed=spec.seed,
@@ -220,6 +258,21 @@ def _ship_policy(run: dict[str, Any], spec: RunSpec, folder: Path) -> Path:
         training_state=None,
         metrics=checkpoint["metrics"],
     )
+
+
+def _ship_table(manager, run: dict[str, Any], spec: RunSpec, folder: Path) -> Path:
+    """A tabular run's final Q table, as `.npy` (a few kB)."""
+    import numpy as np
+
+    _, arrays = manager.latest_snapshot(run["id"])
+    if not arrays or "q" not in arrays:
+        raise RuntimeError(f"run {run['id']} ({spec.agent} seed {spec.seed}) has no Q table")
+    path = folder / f"{spec.agent.replace('+', '-')}-seed{spec.seed}.npy"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(path.name + ".tmp.npy")
+    np.save(temporary, np.asarray(arrays["q"], dtype=np.float64))
+    os.replace(temporary, path)
+    return path
 
 
 def _write_atomically(path: Path, text: str) -> None:
@@ -235,7 +288,7 @@ def estimate(items: Sequence[VariantState], out: Path, workers: int) -> dict[str
     left = sum(
         item.steps * STEP_COST.get(item.experiment.preset, 1.0)
         for item in items
-        if item.state != "done"
+        if item.state in ("missing", "stale")
     )
     rate = measured_rate(items, out) or DEFAULT_WORKER_RATE
     per_second = rate * max(1, workers)
@@ -251,7 +304,7 @@ def measured_rate(items: Sequence[VariantState], out: Path) -> float | None:
     a worker: its rate is a member's times the group size)."""
     steps = seconds = 0.0
     for item in items:
-        if item.state != "done":
+        if item.state not in ("done", "unmeasured") or item.specs[0].kind != "ppo":
             continue
         result = load_result(result_path(out, item.experiment, item.variant)) or {"runs": []}
         for entry in result["runs"]:

@@ -1,5 +1,5 @@
-"""`tl campaign run|status|list`: the paper's experiments at the paper's scale, written to
-static/campaign/ as each variant finishes."""
+"""`tl campaign run|measure|status|list`: the paper's experiments at the paper's scale,
+written to static/campaign/ as each variant finishes."""
 
 from __future__ import annotations
 
@@ -18,7 +18,10 @@ def add_campaign_parser(commands, parser_class) -> None:
     run = actions.add_parser("run", help="train what is missing, write each variant when done")
     status = actions.add_parser("status", help="what is done, stale or left, with an estimate")
     listing = actions.add_parser("list", help="the experiments, their variants and budgets")
-    for parser in (run, status, listing):
+    measure = actions.add_parser(
+        "measure", help="run the claims' evaluations of written variants that lack them"
+    )
+    for parser in (run, status, listing, measure):
         parser.add_argument("names", nargs="*", help="only these experiments (default: all)")
         parser.add_argument("--out", help="where results go (default: static/campaign)")
         parser.add_argument("--json", action="store_true")
@@ -60,6 +63,15 @@ def cmd_campaign(args: argparse.Namespace, emit) -> int:
         return 0
     if args.action == "status":
         return _status(args, emit, runner, chosen, out, os.cpu_count() or 1)
+    if args.action == "measure":
+        items = [s for s in runner.states(out, chosen) if s.state == "unmeasured"]
+        say = (lambda line: print(line, file=sys.stderr, flush=True)) if args.json else print
+        written = []
+        for item in items:
+            say(f"{_name(item)}: measuring ({item.experiment.measure})")
+            written.append(str(runner.measure_variant(item, out)))
+        emit({"written": written}, f"{len(written)} variants measured")
+        return 0
     from tl_core.cli.common import open_manager
 
     manager = open_manager(args, tasks=10_000)
@@ -86,7 +98,9 @@ def _status(args, emit, runner, chosen, out: Path, cores: int) -> int:
         {"variant": _name(s), "figure": s.experiment.figure, "state": s.state, "steps": s.steps}
         for s in items
     ]
-    lines = [f"{r['variant']:<40} {r['figure']:<7} {r['state']:<8} {r['steps']:>13,}" for r in rows]
+    lines = [
+        f"{r['variant']:<40} {r['figure']:<11} {r['state']:<10} {r['steps']:>13,}" for r in rows
+    ]
     lines.append(
         f"left: {estimate['steps_left']:,} Hopper-equivalent steps, about "
         f"{estimate['hours']:.1f} h at {estimate['steps_per_second']:,.0f} steps/s "
