@@ -43,7 +43,7 @@ def test_each_claim_of_the_tabular_figures_holds(report):
     for figure in figures.values():
         assert figure["claims"], figure
         for claim in figure["claims"]:
-            assert claim["holds"] is True, claim
+            assert claim["verdict"] == "holds", claim
     # The Last Moment's measure is the exact one: 0.5 at T=2 for a time-unaware policy.
     measured = " ".join(c["measured"] for c in figures["last-moment"]["claims"])
     assert "0.5" in measured
@@ -78,7 +78,52 @@ def test_a_second_call_trains_nothing_new(report, tmp_path):
     assert measures == [[c["measured"] for c in f["claims"]] for f in first["figures"]]
 
 
+CLAIM_KEYS = {"figure", "claim", "measure", "seeds", "per_seed", "mean", "se", "verdict"}
+
+
+def test_the_default_report_reads_the_committed_campaign_and_trains_nothing(tmp_path):
+    """Without --quick or --train the figures come from static/campaign/: the store gets no
+    new run, and each claim carries its measure, its seeds and one number per seed."""
+    from tl_core.campaign.results import CampaignResults
+
+    committed = CampaignResults()
+    store = tmp_path / "runs.sqlite"
+    done = reproduce(*FIGURES, "--out", str(tmp_path / "report"), "--store", str(store), "--json")
+    assert done.returncode == 0, done.stderr
+    trained = [run for run in RunStore(store).list() if run["key"] not in committed]
+    assert all(run["kind"] == "ppo" for run in trained), trained  # the shipped checkpoints
+    claims = [c for f in json.loads(done.stdout)["figures"] for c in f["claims"]]
+    assert claims
+    for claim in claims:
+        assert set(claim) >= CLAIM_KEYS, claim
+        assert claim["verdict"] in ("holds", "fails", "inconclusive")
+        for values in claim["per_seed"].values():
+            assert len(values) == len(claim["seeds"])
+    leak = next(c for c in claims if "leak" in c["claim"])
+    assert leak["seeds"] == list(range(0, 10_000, 1000))
+    assert min(leak["per_seed"]["leaking cells"]) > 0 and leak["verdict"] == "holds"
+    assert any(c["analytic"] for c in claims)
+
+
 def test_an_unknown_figure_is_a_usage_error(tmp_path):
     done = reproduce("fig-99", "--out", str(tmp_path))
     assert done.returncode == 2
     assert "unknown figure 'fig-99'" in done.stderr and "two-goal" in done.stderr
+
+
+def test_fig6_claims_judge_seeds_and_never_hold_on_episodes_shorter_than_the_claim():
+    """The PEB hopper's "hops for 10^6 steps" needs episodes of 10^6 steps; one seed is never
+    enough for a difference to hold (its standard error is unknown)."""
+    from tl_core.analysis.survival import survival_of_checkpoint
+    from tl_core.reproduce.peb_control import _claims
+    from tl_core.shipped import STATIC_DIR
+
+    records = {
+        agent: [survival_of_checkpoint(STATIC_DIR / f"checkpoints/peb-hopper-{agent}.pt", cap=600)]
+        for agent in ("peb", "standard")
+    }
+    better, hops = _claims(("hopper-peb", 200), records, [0])
+    assert better.per_seed["PEB survival"] == [records["peb"][0]["median_survival"]]
+    assert better.verdict == "inconclusive" and hops.verdict == "inconclusive"
+    assert records["peb"][0]["median_survival"] > records["standard"][0]["median_survival"]
+    assert "600" in hops.measured

@@ -59,3 +59,47 @@ def compare(a: Sequence[float], b: Sequence[float]) -> Comparison:
     else:
         verdict = "inconclusive"
     return Comparison(mean_a, se_a, mean_b, se_b, difference, se, verdict)
+
+
+@dataclass(frozen=True)
+class Bound:
+    """One number per seed against a fixed bound: the mean, its standard error, the verdict."""
+
+    mean: float
+    se: float
+    bound: float
+    verdict: str
+
+
+def beyond(values: Sequence[float], bound: float, above: bool) -> Bound:
+    """The verdict on "the seeds' mean is above (or below) `bound`": "holds" when it is more
+    than `SIGNIFICANCE` standard errors on the claimed side, "fails" when that far on the
+    other, "inconclusive" otherwise (and with fewer than two seeds)."""
+    mean, se = mean_and_stderr(values)
+    margin = (mean - bound) if above else (bound - mean)
+    if len(values) < FEWEST_SEEDS:
+        verdict = "inconclusive"
+    elif margin > SIGNIFICANCE * se:
+        verdict = "holds"
+    elif margin < -SIGNIFICANCE * se:
+        verdict = "fails"
+    else:
+        verdict = "inconclusive"
+    return Bound(mean, se, bound, verdict)
+
+
+def equivalent(a: Sequence[float], b: Sequence[float], tolerance: float) -> Comparison:
+    """The verdict on "A and B differ by less than `tolerance`" (an equivalence test):
+    "holds" when the difference is inside ±tolerance by `SIGNIFICANCE` standard errors,
+    "fails" when it is outside by as much, "inconclusive" otherwise."""
+    found = compare(a, b)
+    inside = tolerance - abs(found.difference)
+    if min(len(a), len(b)) < FEWEST_SEEDS:
+        verdict = "inconclusive"
+    elif inside > SIGNIFICANCE * found.se:
+        verdict = "holds"
+    elif inside < -SIGNIFICANCE * found.se:
+        verdict = "fails"
+    else:
+        verdict = "inconclusive"
+    return dataclasses.replace(found, verdict=verdict)

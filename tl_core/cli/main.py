@@ -137,8 +137,14 @@ def build_parser(extensions: Sequence[Extension] = ()) -> argparse.ArgumentParse
         help="two-goal, last-moment, queue-of-cars, mujoco-ta, "
         "inverted-pendulum, photo-finish, peb-control, replay, or all",
     )
-    reproduce.add_argument(
+    mode = reproduce.add_mutually_exclusive_group()
+    mode.add_argument(
         "--quick", action="store_true", help="fewer seeds and steps (labelled so in the report)"
+    )
+    mode.add_argument(
+        "--train",
+        action="store_true",
+        help="train the PPO runs missing from static/campaign (default: report them missing)",
     )
     reproduce.add_argument(
         "--seeds",
@@ -231,7 +237,9 @@ def cmd_reproduce(args: argparse.Namespace, emit) -> int:
     manager = open_manager(args, tasks=8)
     try:
         command = "tl reproduce " + " ".join(sys.argv[2:])
-        path, results = reproduce(names, manager, args.quick, args.seeds, out, command)
+        path, results = reproduce(
+            names, manager, args.quick, args.seeds, out, command, train=args.train
+        )
     finally:
         manager.close()
     summary = [
@@ -240,16 +248,15 @@ def cmd_reproduce(args: argparse.Namespace, emit) -> int:
             "title": r.title,
             "settings": r.settings,
             "notes": r.notes,
-            "claims": [
-                {"claim": c.claim, "measured": c.measured, "holds": c.holds} for c in r.claims
-            ],
+            "claims": [c.as_json() for c in r.claims],
         }
         for r in results
     ]
     lines = [f"report: {path}"]
     for r in results:
         for c in r.claims:
-            lines.append(f"  {'holds' if c.holds else 'FAILS'}  {r.name}: {c.measured}")
+            shown = c.verdict if c.holds else c.verdict.upper()
+            lines.append(f"  {shown:<12} {r.name}: {c.measured}")
         lines += [f"  note   {r.name}: {note.splitlines()[0]}" for note in r.notes]
     emit({"report": str(path), "figures": summary}, "\n".join(lines))
     return 0

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import plotly.graph_objects as go
 
+from tl_core.analysis.verdicts import beyond
 from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, by_agent
 from tl_core.reproduce.plotting import COLORS, NAMES
 from tl_core.runs.spec import RunSpec
@@ -17,8 +18,13 @@ class InvertedPendulumValues:
     name, title, paper = "inverted-pendulum", "InvertedPendulum values", "Fig. 4"
 
     def needs(self, ctx: Context) -> list[RunSpec]:
-        self.seeds = ctx.seeds_for("inverted-pendulum-values", 1)
-        return ctx.specs("inverted-pendulum-values", ["ta", "standard"], self.seeds)
+        if not ctx.quick:
+            return ctx.campaign_specs("fig4-inverted-pendulum")
+        return ctx.specs(
+            "inverted-pendulum-values",
+            ["ta", "standard"],
+            ctx.seeds_for("inverted-pendulum-values", 1),
+        )
 
     def build(self, ctx: Context, specs: list[RunSpec]) -> FigureResult:
         from tl_core.envs.factory import make_env
@@ -36,8 +42,9 @@ class InvertedPendulumValues:
                 line={"color": "#888", "dash": "dash"},
             )
         )
-        stats = {}
+        stats: dict[str, dict[str, list[float]]] = {}
         for agent, group in by_agent(specs).items():
+            group.sort(key=lambda spec: spec.seed)
             traces = [
                 _values_along_episode(
                     ctx.policy(spec), make_env(config["env_id"], limit, agent == "ta"), limit
@@ -51,42 +58,55 @@ class InvertedPendulumValues:
                     x=steps[:length], y=mean, name=NAMES[agent], line={"color": COLORS[agent]}
                 )
             )
-            corr = float(np.corrcoef(mean, truth[:length])[0, 1]) if length > 2 else 0.0
-            stats[agent] = (
-                corr,
-                float(mean[: length // 2].mean()),
-                float(mean[-max(1, length // 10) :].mean()),
-                length,
-            )
+            stats[agent] = {
+                "r": [_correlation(np.array(v), truth[: len(v)]) for v in traces],
+                "drift": [_relative_drift(np.array(v)) for v in traces],
+                "length": [float(len(v)) for v in traces],
+            }
         fig.update_layout(
             height=380,
             title="Value estimate V(s_t) along an evaluation episode",
             xaxis_title="time step t",
             yaxis_title="V(s_t)",
         )
-        ta_corr, ta_early, ta_late, ta_len = stats["ta"]
-        _, st_early, st_late, st_len = stats["standard"]
+        seeds = sorted({spec.seed for spec in specs})
+        ta, standard = stats["ta"], stats["standard"]
+        decays = beyond(ta["r"], ACCURATE, above=True)
+        constant = beyond(standard["drift"], CONSTANT, above=False)
         claims = [
             ClaimResult(
+                "Fig. 4",
                 "time-awareness enables PPO to learn an accurate exponential or linear "
                 "decay of the expected return with time",
-                f"TA's V(s_t) correlates with the return left at r = {ta_corr:.2f}; "
-                f"{ta_early:.1f} early, {ta_late:.1f} in the last tenth "
-                f"({ta_len} steps)",
-                bool(ta_corr > 0.9 and ta_late < 0.5 * ta_early),
+                f"per seed, the correlation of TA's V(s_t) along an episode with the return "
+                f"left if balanced to the end; holds when over {ACCURATE} by 2 s.e.",
+                f"TA's values follow the return left (mean episode length "
+                f"{np.mean(ta['length']):.0f} of {limit})",
+                decays.verdict,
+                seeds,
+                {"r": ta["r"], "episode length": ta["length"]},
+                decays.mean,
+                decays.se,
             ),
             ClaimResult(
+                "Fig. 4",
                 "the time-unaware one only learns a constant estimate",
-                f"standard's V(s_t): {st_early:.1f} early, {st_late:.1f} in the last "
-                f"tenth ({st_len} steps)",
-                bool(abs(st_late - st_early) < 0.25 * max(abs(st_early), 1.0)),
+                "per seed, how far standard's V(s_t) moves between the first half and the last "
+                f"tenth of an episode, relative to the first half; holds when under {CONSTANT} "
+                "by 2 s.e.",
+                f"standard's V(s_t) moves by {np.mean(standard['drift']):.0%} (mean over seeds)",
+                constant.verdict,
+                seeds,
+                {"relative drift": standard["drift"], "episode length": standard["length"]},
+                constant.mean,
+                constant.se,
             ),
         ]
         return FigureResult(
             self.name,
             self.title,
             self.paper,
-            f"PPO, T={limit}, gamma={gamma}, seeds {self.seeds}",
+            f"PPO, T={limit}, gamma={gamma}, {config['steps']:,} steps, seeds {seeds}",
             claims,
             [fig],
         )
@@ -102,3 +122,20 @@ def _values_along_episode(policy: Any, env: Any, limit: int) -> list[float]:
         if terminated or truncated:
             break
     return values
+
+
+ACCURATE = 0.9  # correlation with the return left that counts as an accurate decay
+CONSTANT = 0.25  # relative change along an episode that still counts as constant
+
+
+def _correlation(values: np.ndarray, truth: np.ndarray) -> float:
+    if len(values) < 3 or np.std(values) == 0:
+        return 0.0
+    return float(np.corrcoef(values, truth)[0, 1])
+
+
+def _relative_drift(values: np.ndarray) -> float:
+    """|mean of the last tenth - mean of the first half| / max(|first half|, 1)."""
+    early = float(values[: max(1, len(values) // 2)].mean())
+    late = float(values[-max(1, len(values) // 10) :].mean())
+    return abs(late - early) / max(abs(early), 1.0)

@@ -3,113 +3,144 @@ standard PPO at discounts 0.99 and 1, and whether time-awareness does better."""
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
 import numpy as np
+import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from tl_core.reproduce.figure import ClaimResult, Context, FigureResult
-from tl_core.reproduce.plotting import NAMES, agent_bands, band
+from tl_core.analysis.verdicts import Comparison, compare
+from tl_core.campaign.experiments import FIG3_CHEAP, FIG3_COSTLY
+from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, by_agent, mean_curve
+from tl_core.reproduce.plotting import NAMES, VERDICT_COLORS, band
 from tl_core.runs.spec import RunSpec
 
-FIG3_TASKS = (
-    "hopper",
-    "walker2d",
-    "halfcheetah",
-    "ant",
-    "humanoid",
-    "humanoidstandup",
-    "inverted-pendulum",
-    "inverted-double-pendulum",
-    "reacher",
-    "swimmer",
-)
+FIG3_TASKS = (*FIG3_CHEAP, *FIG3_COSTLY)  # the campaign's nine tasks
 
 
 class MujocoTA:
     name, title, paper = "mujoco-ta", "Time-awareness on MuJoCo tasks", "Fig. 3, section 2.4"
 
-    def tasks(self, ctx: Context) -> list[tuple[str, list[str]]]:
-        """(preset, overrides) pairs; --quick: InvertedPendulum, 150k steps."""
-        if ctx.quick:
-            return [
-                ("inverted-pendulum", ["steps=153600", "eval_every=10240"]),
-                ("inverted-pendulum", ["steps=153600", "eval_every=10240", "gamma=1"]),
-            ]
-        return [(task, [f"gamma={gamma}"]) for task in FIG3_TASKS for gamma in (0.99, 1)]
-
     def needs(self, ctx: Context) -> list[RunSpec]:
-        self.seeds = ctx.seeds_for("hopper", 1)
-        return [
+        if not ctx.quick:
+            return [spec for task in FIG3_TASKS for spec in ctx.campaign_specs(f"fig3-{task}")]
+        seeds = ctx.seeds_for("inverted-pendulum", 1)
+        return [  # --quick: InvertedPendulum, 150k steps
             spec
-            for preset, overrides in self.tasks(ctx)
-            for spec in ctx.specs(preset, ["ta", "standard"], self.seeds, overrides)
+            for gamma in ("0.99", "1")
+            for spec in ctx.specs(
+                "inverted-pendulum",
+                ["ta", "standard"],
+                seeds,
+                ["steps=153600", "eval_every=10240", f"gamma={gamma}"],
+            )
         ]
 
     def build(self, ctx: Context, specs: list[RunSpec]) -> FigureResult:
         groups: dict[tuple[str, float], list[RunSpec]] = {}
-        for spec in specs:
+        for spec in sorted(specs, key=lambda s: s.seed):
             groups.setdefault((spec.preset, float(spec.config["gamma"])), []).append(spec)
         panels = list(groups)
-        shipped = _shipped_curves() if ctx.quick else {}
-        titles = [f"{p}, γ={g:g}" for p, g in panels] + [f"{name} (shipped)" for name in shipped]
-        fig = make_subplots(1, len(titles), subplot_titles=titles)
-        wins = []
-        for column, key in enumerate(panels, start=1):
-            means = agent_bands(fig, ctx, groups[key], column)
-            wins.append((key, _last_fifth(means["ta"]), _last_fifth(means["standard"])))
-        for column, runs in enumerate(shipped.values(), start=len(panels) + 1):
-            for run in runs:
-                steps = np.array([p["step"] for p in run["curve"]])
-                values = np.array([p["return"] for p in run["curve"]], dtype=float)
-                band(
-                    fig,
-                    steps,
-                    values,
-                    np.zeros_like(values),
-                    run["agent"],
-                    NAMES[run["agent"]],
-                    1,
-                    column,
-                    False,
+        columns = min(4, len(panels))
+        rows = -(-len(panels) // columns)
+        fig = make_subplots(rows, columns, subplot_titles=[f"{p}, γ={g:g}" for p, g in panels])
+        claims = []
+        differences: dict[str, list[tuple[str, Comparison]]] = {m: [] for m in MEASURES}
+        for index, key in enumerate(panels):
+            row, column = index // columns + 1, index % columns + 1
+            for agent, runs in by_agent(groups[key]).items():
+                steps, mean, stderr = mean_curve(ctx, runs)
+                band(fig, steps, mean, stderr, agent, NAMES[agent], row, column, index == 0)
+            preset, gamma = key
+            for measure, describe in MEASURES.items():
+                per_seed = {
+                    agent: [MEASURE_OF[measure](ctx.curve(s)) for s in runs]
+                    for agent, runs in by_agent(groups[key]).items()
+                }
+                seeds = [s.seed for s in groups[key] if s.agent == "ta"]
+                if [s.seed for s in groups[key] if s.agent == "standard"] != seeds:
+                    continue  # a seed of one agent is missing: nothing to pair it with
+                comparison = compare(per_seed["ta"], per_seed["standard"])
+                differences[measure].append((f"{preset} γ={gamma:g}", comparison))
+                claims.append(
+                    ClaimResult(
+                        "Fig. 3",
+                        f"{preset}, γ={gamma:g}: time-awareness (TA) significantly improves "
+                        "the performance and stability of PPO, especially for a discount of 1",
+                        f"TA minus standard, {describe}; holds when over 0 by 2 s.e., fails "
+                        "when under 0 by 2 s.e.",
+                        f"TA {comparison.mean_a:.0f} ± {comparison.se_a:.0f}, standard "
+                        f"{comparison.mean_b:.0f} ± {comparison.se_b:.0f}",
+                        comparison.verdict,
+                        seeds,
+                        per_seed,
+                        comparison.difference,
+                        comparison.se,
+                    )
                 )
         fig.update_layout(
-            height=380, title="Evaluation return against training steps (mean ± s.e. over seeds)"
+            height=260 * rows + 80,
+            title="Evaluation return against training steps (mean ± s.e. over seeds)",
         )
-        better = sum(ta >= standard for _, ta, standard in wins)
-        measured = "; ".join(f"{p} γ={g:g}: TA {ta:.0f}, PPO {st:.0f}" for (p, g), ta, st in wins)
-        claims = [
-            ClaimResult(
-                "time-awareness (TA) significantly improves the performance and "
-                "stability of PPO, especially for a discount of 1",
-                f"mean return over the last fifth of training: {measured}",
-                bool(better >= len(wins) / 2),
-            )
+        tally = Counter(c.verdict for c in claims)
+        notes = [
+            "Verdicts over the tasks: "
+            + ", ".join(f"{tally[v]} {v}" for v in ("holds", "inconclusive", "fails"))
         ]
-        notes = []
         if ctx.quick:
-            notes.append(
-                "--quick: InvertedPendulum only, 150k steps; the shipped Hopper "
-                "curves (1 seed, 1M steps, static/) are drawn beside it."
-            )
+            notes.append("--quick: InvertedPendulum only, 150k steps.")
+        seeds = sorted({s.seed for s in specs})
+        steps = sorted({int(s.config["steps"]) for s in specs})
         return FigureResult(
-            self.name, self.title, self.paper, f"PPO, seeds {self.seeds}", claims, [fig], notes
+            self.name,
+            self.title,
+            self.paper,
+            f"PPO, {', '.join(f'{n:,}' for n in steps)} steps, seeds {seeds}",
+            claims,
+            [fig, _differences_figure(differences)],
+            notes,
         )
 
 
-def _last_fifth(mean: np.ndarray) -> float:
-    """The mean of a curve over its last fifth (at least its last point)."""
-    return float(np.mean(mean[-max(1, len(mean) // 5) :]))
+def final_return(curve: list[dict[str, Any]]) -> float:
+    """The evaluation return at the end of training."""
+    return float(curve[-1]["return"])
 
 
-def _shipped_curves() -> dict[str, list[dict[str, Any]]]:
-    """The learning curves shipped in static/, by artifact name."""
-    import json
+def second_half_return(curve: list[dict[str, Any]]) -> float:
+    """The mean evaluation return over the second half of training: a run that collapses on
+    the way scores lower than one that stays up, though both may end level."""
+    end = curve[-1]["step"]
+    return float(np.mean([p["return"] for p in curve if p["step"] >= end / 2]))
 
-    from tl_core.shipped import STATIC_DIR, load_manifest
 
-    out = {}
-    for entry in load_manifest()["artifacts"]:
-        if entry["kind"] == "curves":
-            out[entry["name"]] = json.loads((STATIC_DIR / entry["path"]).read_text())["runs"]
-    return out
+MEASURES = {
+    "final": "the evaluation return at the end of training",
+    "second half": "the mean evaluation return over the second half of training",
+}
+MEASURE_OF = {"final": final_return, "second half": second_half_return}
+
+
+def _differences_figure(differences: dict[str, list[tuple[str, Comparison]]]) -> go.Figure:
+    """TA minus standard per task, ± 2 standard errors, for each measure."""
+    fig = make_subplots(1, len(differences), subplot_titles=list(differences))
+    for column, rows in enumerate(differences.values(), start=1):
+        colors = [VERDICT_COLORS[c.verdict] for _, c in rows]
+        fig.add_trace(
+            go.Bar(
+                y=[name for name, _ in rows],
+                x=[c.difference for _, c in rows],
+                error_x={"type": "data", "array": [2 * c.se for _, c in rows]},
+                orientation="h",
+                marker={"color": colors},
+                showlegend=False,
+            ),
+            row=1,
+            col=column,
+        )
+    fig.update_layout(
+        height=max(300, 28 * max((len(r) for r in differences.values()), default=1) + 120),
+        title="TA minus standard (± 2 s.e.): green holds, grey inconclusive, red fails",
+    )
+    return fig

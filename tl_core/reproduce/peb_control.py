@@ -1,5 +1,7 @@
-"""Fig. 6, partial-episode bootstrapping in control: PEB and standard PPO on Hopper, Walker2d
-and the Infinite Cube Pusher, their learning curves, and long evaluations of what they learned."""
+"""Fig. 6 (section 3.2), partial-episode bootstrapping in control: PEB and standard PPO on
+Hopper (trained at T=200 and T=300, and standard at T=1000 as in the figure), Walker2d (T=300)
+and the Infinite Cube Pusher (T=50, evaluated on 1000 steps): their learning curves, how long
+each seed survives (up to 10^6 steps) and its discounted return, or the targets it reaches."""
 
 from __future__ import annotations
 
@@ -8,110 +10,166 @@ from typing import Any
 import numpy as np
 from plotly.subplots import make_subplots
 
-from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, by_agent
-from tl_core.reproduce.plotting import agent_bands
+from tl_core.analysis.survival import DEFAULT_CAP, survival_record
+from tl_core.analysis.verdicts import compare
+from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, by_agent, mean_curve
+from tl_core.reproduce.plotting import NAMES, band
 from tl_core.runs.spec import RunSpec
 
-QUICK_EVALUATION_LIMIT = 10_000  # --quick: survival evaluated up to 10^4 steps, not 10^6
+QUICK_EVALUATION_LIMIT = 10_000  # survival measured now, not by the campaign: up to 10^4 steps
+EXPERIMENTS = ("fig6-hopper", "fig6-walker", "fig6-cube-pusher")
+# "learns to hop for at least 10^6 time steps": a seed does when its median episode does; the
+# claim holds when this share of the PEB seeds do, fails at or below 1 - this share
+SEEDS_THAT_HOP = 0.7
 
 
 class PEBControl:
     name, title, paper = "peb-control", "Partial-episode bootstrapping in control", "Fig. 6"
 
-    def presets(self, ctx: Context) -> list[str]:
-        return ["hopper-peb", "cube-pusher-peb"] + ([] if ctx.quick else ["walker-peb"])
-
     def needs(self, ctx: Context) -> list[RunSpec]:
-        self.seeds = ctx.seeds_for("hopper-peb", 1)
+        if not ctx.quick:
+            return [spec for name in EXPERIMENTS for spec in ctx.campaign_specs(name)]
+        seeds = ctx.seeds_for("hopper-peb", 1)
         return [
             spec
-            for preset in self.presets(ctx)
-            for spec in ctx.specs(preset, ["peb", "standard"], self.seeds)
+            for preset in ("hopper-peb", "cube-pusher-peb")
+            for spec in ctx.specs(preset, ["peb", "standard"], seeds)
         ]
 
     def build(self, ctx: Context, specs: list[RunSpec]) -> FigureResult:
-        presets = self.presets(ctx)
-        fig = make_subplots(1, len(presets), subplot_titles=presets)
-        claims, notes = [], []
-        for column, preset in enumerate(presets, start=1):
-            group = [s for s in specs if s.preset == preset]
+        groups: dict[tuple[str, int], list[RunSpec]] = {}
+        for spec in sorted(specs, key=lambda s: s.seed):
+            groups.setdefault((spec.preset, int(spec.config["time_limit"])), []).append(spec)
+        panels = list(groups)
+        fig = make_subplots(1, len(panels), subplot_titles=[f"{p}, T={t}" for p, t in panels])
+        claims: list[ClaimResult] = []
+        notes: list[str] = []
+        for column, key in enumerate(panels, start=1):
+            group = groups[key]
             metric = group[0].config["metric"]
-            key = "discounted_return" if metric == "discounted_return" else "return"
-            agent_bands(fig, ctx, group, column, key)
-            results = _evaluate_agents(ctx, group)
-            claims += _claims(preset, results["peb"], results["standard"])
-        if ctx.quick:
-            notes.append("--quick: survival evaluated up to 10^4 steps, not 10^6; no Walker2d.")
+            curve_key = "discounted_return" if metric == "discounted_return" else "return"
+            for agent, runs in by_agent(group).items():
+                steps, mean, stderr = mean_curve(ctx, runs, curve_key)
+                band(fig, steps, mean, stderr, agent, NAMES[agent], 1, column, column == 1)
+            agents = by_agent(group)
+            if set(agents) != {"peb", "standard"}:
+                continue  # standard alone (T=1000): the figure's reference curve
+            records = {a: [_record(ctx, s, notes) for s in runs] for a, runs in agents.items()}
+            claims += _claims(key, records, [s.seed for s in agents["peb"]])
         fig.update_layout(
             height=380, title="Evaluation (discounted return, or targets) against training steps"
         )
+        seeds = sorted({s.seed for s in specs})
         return FigureResult(
-            self.name, self.title, self.paper, f"PPO, seeds {self.seeds}", claims, [fig], notes
+            self.name,
+            self.title,
+            self.paper,
+            f"PPO, seeds {seeds}",
+            claims,
+            [fig],
+            sorted(set(notes)),
         )
 
 
-def _evaluate_agents(ctx: Context, group: list[RunSpec]) -> dict[str, dict[str, Any]]:
-    """Each agent's discounted return, episode length and return, averaged over its runs'
-    evaluations at the preset's evaluation time limit (at most 10^4 steps with --quick), and
-    that limit."""
-    from tl_core.evaluation import evaluate
+def _record(ctx: Context, spec: RunSpec, notes: list[str]) -> dict[str, Any]:
+    """The campaign's evaluation of the run, or one made now (shorter: the note says so)."""
+    from tl_core.campaign.measures import targets
 
-    config = group[0].config
-    limit = int(config["eval_time_limit"] or config["time_limit"])
-    if ctx.quick and limit > QUICK_EVALUATION_LIMIT:
-        limit = QUICK_EVALUATION_LIMIT
-    episodes = 1 if limit > QUICK_EVALUATION_LIMIT else 3
-    results: dict[str, dict[str, Any]] = {}
-    for agent, runs in by_agent(group).items():
-        evaluations = [
-            evaluate(
-                ctx.policy(s),
-                config["env_id"],
-                limit,
-                agent == "ta",
-                episodes,
-                12345,
-                float(config["gamma"]),
-            )
-            for s in runs
-        ]
-        results[agent] = {
-            key: float(np.mean([e[key] for e in evaluations]))
-            for key in ("discounted_return", "length", "return")
-        }
-        results[agent]["limit"] = limit
-    return results
+    stored = ctx.evaluation(spec)
+    if stored is not None:
+        return stored
+    policy, config = ctx.policy(spec), spec.config
+    if config["metric"] == "targets":
+        return targets(policy, config)
+    notes.append(
+        f"{spec.preset}: survival measured now, up to {QUICK_EVALUATION_LIMIT:,} steps, not "
+        f"{DEFAULT_CAP:,} (the campaign measures those)"
+    )
+    return survival_record(
+        policy, config["env_id"], float(config["gamma"]), cap=QUICK_EVALUATION_LIMIT, episodes=1
+    )
 
 
-def _claims(preset: str, peb: dict[str, Any], standard: dict[str, Any]) -> list[ClaimResult]:
-    """The paper's claims on one preset, from the PEB and standard agents' evaluations."""
-    if preset == "cube-pusher-peb":
-        claims = [
+def _claims(
+    key: tuple[str, int], records: dict[str, list[dict[str, Any]]], seeds: list[int]
+) -> list[ClaimResult]:
+    preset, limit = key
+    peb, standard = records["peb"], records["standard"]
+    if "mean_targets" in peb[0]:
+        found = compare([r["mean_targets"] for r in peb], [r["mean_targets"] for r in standard])
+        return [
             ClaimResult(
+                "Fig. 6",
                 "on the Infinite Cube Pusher our agent drastically outperforms the standard PPO",
-                f"targets per {peb['limit']} steps: PEB {peb['return']:.1f}, "
-                f"standard {standard['return']:.1f}",
-                bool(peb["return"] > standard["return"]),
+                f"per seed, targets reached in {peb[0]['time_limit']}-step episodes (trained on "
+                f"{limit}): PEB minus standard; holds when over 0 by 2 s.e.",
+                f"targets: PEB {found.mean_a:.1f} ± {found.se_a:.1f}, standard "
+                f"{found.mean_b:.1f} ± {found.se_b:.1f}",
+                found.verdict,
+                seeds,
+                {
+                    "PEB targets": [r["mean_targets"] for r in peb],
+                    "standard targets": [r["mean_targets"] for r in standard],
+                },
+                found.difference,
+                found.se,
             )
         ]
-    else:
-        claims = [
-            ClaimResult(
-                f"{preset}: partial-episode bootstrapping allows our agent to "
-                "significantly outperform the standard PPO",
-                f"discounted return: PEB {peb['discounted_return']:.1f}, standard "
-                f"{standard['discounted_return']:.1f}; survival: PEB {peb['length']:.0f}, "
-                f"standard {standard['length']:.0f} of {peb['limit']} steps",
-                bool(peb["discounted_return"] > standard["discounted_return"]),
-            )
-        ]
+    cap = int(peb[0]["cap"])
+    survival = {a: [float(r["median_survival"]) for r in records[a]] for a in records}
+    discounted = {a: [float(r["mean_discounted_return"]) for r in records[a]] for a in records}
+    better = compare(discounted["peb"], discounted["standard"])
+    per_seed = {
+        "PEB discounted return": discounted["peb"],
+        "standard discounted return": discounted["standard"],
+        "PEB survival": survival["peb"],
+        "standard survival": survival["standard"],
+    }
+    claims = [
+        ClaimResult(
+            "Fig. 6",
+            f"{preset} (T={limit}): partial-episode bootstrapping allows our agent to "
+            "significantly outperform the standard PPO",
+            "per seed, the discounted return of evaluation episodes of up to "
+            f"{cap:,} steps: PEB minus standard; holds when over 0 by 2 s.e.",
+            f"discounted return: PEB {better.mean_a:.1f} ± {better.se_a:.1f}, standard "
+            f"{better.mean_b:.1f} ± {better.se_b:.1f}; median survival: PEB "
+            f"{np.median(survival['peb']):,.0f}, standard {np.median(survival['standard']):,.0f} "
+            f"of {cap:,} steps",
+            better.verdict,
+            seeds,
+            per_seed,
+            better.difference,
+            better.se,
+        )
+    ]
     if preset == "hopper-peb":
+        hopping = [s >= cap for s in survival["peb"]]
+        share = float(np.mean(hopping))
+        if cap < DEFAULT_CAP:
+            verdict = "inconclusive"  # measured on shorter episodes than the claim's
+        elif share >= SEEDS_THAT_HOP:
+            verdict = "holds"
+        elif share <= 1 - SEEDS_THAT_HOP:
+            verdict = "fails"
+        else:
+            verdict = "inconclusive"
         claims.append(
             ClaimResult(
-                "even if trained with episodes of only 200 steps, the agent with PEB "
-                "manages to learn to hop for at least 10^6 time steps",
-                f"the PEB hopper hopped {peb['length']:.0f} of {peb['limit']} steps",
-                bool(peb["length"] >= peb["limit"]),
+                "Fig. 6",
+                f"T={limit}: even if trained with episodes of only {limit} steps, the agent "
+                "with PEB manages to learn to hop for at least 10^6 time steps",
+                f"per seed, the median survival of {len(peb[0]['survival'])} episodes capped at "
+                f"{cap:,} steps; holds when {SEEDS_THAT_HOP:.0%} of the PEB seeds reach the cap, "
+                f"fails when {1 - SEEDS_THAT_HOP:.0%} or fewer do",
+                f"{sum(hopping)} of {len(hopping)} PEB seeds hop {cap:,} steps",
+                verdict,
+                seeds,
+                {"PEB survival": survival["peb"]},
+                float(np.mean(survival["peb"])),
+                float(np.std(survival["peb"], ddof=1) / np.sqrt(len(hopping)))
+                if len(hopping) > 1
+                else None,
             )
         )
     return claims

@@ -1,5 +1,11 @@
-"""Fig. 5 (section 2.4), the Hopper photo finish: the last pose and the last steps of
-time-aware and standard PPO, and whether only the time-aware hopper jumps at the time limit."""
+"""Fig. 5 (section 2.4), the Hopper photo finish: where and how each seed's evaluation episodes
+end, at γ=0.99 and γ=1, and whether only the time-aware hopper ends its time mid-jump.
+
+The rule (fixed in `tl_core.analysis.photo_finish` before the numbers were in): an episode is
+a photo finish when it reaches 0.95 T and ends with the torso pitched forward by over 0.1 rad
+or below 0.8 m; a seed does one when half its episodes do; the claim holds when at least 7 of
+10 TA seeds do, at most 3 of 10 standard seeds do, and TA's mean final x is ahead.
+"""
 
 from __future__ import annotations
 
@@ -9,115 +15,174 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from tl_core.analysis import photo_finish
+from tl_core.analysis.verdicts import compare
 from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, by_agent
 from tl_core.reproduce.plotting import COLORS, NAMES
 from tl_core.runs.spec import RunSpec
 
+FINISH = photo_finish.FINISH_FRACTION_OF_T
+CLAIM = (
+    "the time-aware agent learns to jump towards the end of its time in order to maximize its "
+    "expected return, resulting in a photo finish, something the time-unaware agent cannot "
+    "accurately achieve"
+)
+
 
 class PhotoFinish:
     name, title, paper = "photo-finish", "The Hopper photo finish", "Fig. 5, section 2.4"
-    episodes = 10
 
     def needs(self, ctx: Context) -> list[RunSpec]:
-        self.seeds = ctx.seeds_for("hopper-photo-finish", 1)
-        return ctx.specs("hopper-photo-finish", ["ta", "standard"], self.seeds)
+        if not ctx.quick:
+            return ctx.campaign_specs("fig5-photo-finish")
+        seeds = ctx.seeds_for("hopper-photo-finish", 1)
+        return ctx.specs("hopper-photo-finish", ["ta", "standard"], seeds)
 
     def build(self, ctx: Context, specs: list[RunSpec]) -> FigureResult:
-        from tl_core.envs.factory import make_env
-
-        config = specs[0].config
-        limit = int(config["time_limit"])
+        gammas = sorted({float(s.config["gamma"]) for s in specs})
+        limit = int(specs[0].config["time_limit"])
         fig = make_subplots(
             1,
-            2,
-            subplot_titles=("average last pose (x-z)", "forward position in the last 60 steps"),
+            2 * len(gammas),
+            subplot_titles=[
+                title
+                for g in gammas
+                for title in (f"γ={g:g}: median end step, final x", f"γ={g:g}: last pose")
+            ],
         )
-        measured = {}
-        for agent, group in by_agent(specs).items():
-            finals, speeds, poses = [], [], []
-            for spec in group:
-                policy = ctx.policy(spec)
-                env = make_env(config["env_id"], limit, agent == "ta")
-                for episode in range(self.episodes):
-                    xs, last_pose = _play_to_the_end(policy, env, 12345 + episode)
-                    poses.append(last_pose)
-                    finals.append(xs[-1])
-                    tail = np.diff(xs[-10:]).mean() if len(xs) > 10 else 0.0
-                    speeds.append((tail, np.diff(xs).mean() if len(xs) > 1 else 0.0, len(xs)))
-                    if episode == 0:
-                        fig.add_trace(
-                            go.Scatter(
-                                x=np.arange(len(xs))[-60:],
-                                y=xs[-60:],
-                                name=f"{NAMES[agent]} (episode 1)",
-                                line={"color": COLORS[agent]},
-                            ),
-                            row=1,
-                            col=2,
-                        )
-            pose = np.mean(poses, 0)
-            fig.add_trace(
-                go.Scatter(
-                    x=pose[:, 0] - pose[0, 0],
-                    y=pose[:, 1],
-                    mode="lines+markers",
-                    name=f"{NAMES[agent]}: last pose",
-                    line={"color": COLORS[agent], "width": 5},
-                ),
-                row=1,
-                col=1,
-            )
-            measured[agent] = {
-                "final_x": float(np.mean(finals)),
-                "tail_speed": float(np.mean([s[0] for s in speeds])),
-                "mean_speed": float(np.mean([s[1] for s in speeds])),
-                "length": float(np.mean([s[2] for s in speeds])),
-                "height": float(pose[0, 1]),
+        claims, notes = [], []
+        for index, gamma in enumerate(gammas):
+            group = [s for s in specs if float(s.config["gamma"]) == gamma]
+            records = {
+                agent: [_record(ctx, s) for s in sorted(runs, key=lambda s: s.seed)]
+                for agent, runs in by_agent(group).items()
             }
-        fig.add_hline(y=0.7, line={"color": "red", "dash": "dot"}, row=1, col=1)
-        fig.update_layout(height=380, title=f"Hopper, T={limit}")
-        ta, standard = measured["ta"], measured["standard"]
-        claims = [
-            ClaimResult(
-                "the time-aware agent learns to jump forward just before the time limit "
-                "in order to maximize its forward distance",
-                f"TA: final x {ta['final_x']:.2f} m, speed in the last 10 steps "
-                f"{ta['tail_speed'] / 0.008:.2f} m/s against {ta['mean_speed'] / 0.008:.2f} "
-                f"on average, torso at {ta['height']:.2f} m at the end, which comes at step "
-                f"{ta['length']:.0f} of {limit} on average",
-                bool(ta["tail_speed"] > 1.2 * ta["mean_speed"] and ta["length"] >= limit - 1),
-            ),
-            ClaimResult(
-                "the time-unaware PPO agent does not learn this behavior",
-                f"standard: final x {standard['final_x']:.2f} m, last-10-step speed "
-                f"{standard['tail_speed'] / 0.008:.2f} m/s against "
-                f"{standard['mean_speed'] / 0.008:.2f} on average",
-                bool(
-                    ta["final_x"] > standard["final_x"]
-                    and standard["tail_speed"] <= 1.2 * standard["mean_speed"]
-                ),
-            ),
-        ]
+            if set(records) != {"ta", "standard"}:
+                notes.append(f"γ={gamma:g}: only {', '.join(records)} measured")
+                continue
+            _draw(fig, records, limit, 2 * index + 1, index == 0)
+            claims += _claims(records, gamma, limit)
+        fig.update_layout(height=420, title=f"Hopper, T={limit}: how the evaluation episodes end")
+        seeds = sorted({s.seed for s in specs})
+        steps = sorted({int(s.config["steps"]) for s in specs})
         return FigureResult(
             self.name,
             self.title,
             self.paper,
-            f"PPO, T={limit}, {self.episodes} evaluation episodes, seeds {self.seeds}",
+            f"PPO, T={limit}, {', '.join(f'{n:,}' for n in steps)} steps, "
+            f"{photo_finish.DEFAULT_EPISODES} evaluation episodes a seed (mean action), "
+            f"seeds {seeds}",
             claims,
             [fig],
+            notes,
         )
 
 
-def _play_to_the_end(policy: Any, env: Any, seed: int) -> tuple[list[float], np.ndarray]:
-    """One episode: the hopper's forward position after each step, and its last pose (the
-    (x, z) of each body but the world)."""
-    import mujoco
+def _record(ctx: Context, spec: RunSpec) -> dict[str, Any]:
+    """The seed's photo-finish record: the campaign's, or measured now."""
+    from tl_core.campaign.measures import photo_finish as measure
 
-    obs, _ = env.reset(seed=seed)
-    xs, terminated, truncated = [], False, False
-    while not (terminated or truncated):
-        obs, _, terminated, truncated, _ = env.step(policy.act(obs[None])[0])
-        xs.append(float(env.unwrapped.data.qpos[0]))
-    data = env.unwrapped.data
-    mujoco.mj_forward(env.unwrapped.model, data)
-    return xs, data.xpos[1:, [0, 2]].copy()
+    record = ctx.evaluation(spec) or measure(ctx.policy(spec), spec.config)
+    return {**record, "seed": spec.seed}
+
+
+def _claims(records: dict[str, list[dict[str, Any]]], gamma: float, limit: int) -> list:
+    ta, standard = records["ta"], records["standard"]
+    rule = photo_finish.photo_finish_verdict(ta, standard)
+    ahead = compare([r["mean_final_x"] for r in ta], [r["mean_final_x"] for r in standard])
+    counts_met = (
+        rule["ta_photo_finishes"] >= rule["ta_needed"]
+        and rule["standard_photo_finishes"] <= rule["standard_allowed"]
+    )
+    # the rule's "ahead" is judged over seeds: within 2 s.e. it is neither ahead nor behind
+    verdict = ahead.verdict if counts_met else "fails"
+    seeds = [r["seed"] for r in ta]
+    if seeds != [r["seed"] for r in standard]:
+        raise ValueError("the TA and standard seeds differ: the per-seed table pairs them")
+    per_seed = {
+        f"{NAMES[agent]} {column}": [float(r[key]) for r in records[agent]]
+        for agent in ("ta", "standard")
+        for column, key in (
+            ("median end step", "median_end_step"),
+            ("photo-finish share", "photo_finish_fraction"),
+            ("final x", "mean_final_x"),
+        )
+    }
+    return [
+        ClaimResult(
+            "Fig. 5",
+            f"γ={gamma:g}: {CLAIM}",
+            f"photo finish: an episode reaching step {float(FINISH):g} T "
+            f"with the torso pitched forward over {photo_finish.FORWARD_PITCH_RAD} rad or "
+            f"below {photo_finish.LOW_TORSO_M} m; a seed does one when half its episodes do; "
+            f"holds when {rule['ta_needed']} of {rule['ta_seeds']} TA seeds do, at most "
+            f"{rule['standard_allowed']} of {rule['standard_seeds']} standard ones do, and "
+            "TA's final x is ahead by 2 s.e.",
+            f"photo finishes: TA {rule['ta_photo_finishes']} of {rule['ta_seeds']} seeds, "
+            f"standard {rule['standard_photo_finishes']} of {rule['standard_seeds']}; median "
+            f"end step TA {np.median([r['median_end_step'] for r in ta]):.0f}, standard "
+            f"{np.median([r['median_end_step'] for r in standard]):.0f} of {limit}; final x "
+            f"TA {ahead.mean_a:.2f} ± {ahead.se_a:.2f} m, standard {ahead.mean_b:.2f} ± "
+            f"{ahead.se_b:.2f} m",
+            verdict,
+            seeds,
+            per_seed,
+            ahead.difference,
+            ahead.se,
+        )
+    ]
+
+
+def _draw(
+    fig: go.Figure, records: dict[str, list[dict[str, Any]]], limit: int, col: int, legend: bool
+) -> None:
+    """Left: each seed's median end step against its mean final x. Right: each episode's
+    torso height and pitch at its last step, with the photo-finish region."""
+    for agent, seeds in records.items():
+        color = COLORS[agent]
+        fig.add_trace(
+            go.Scatter(
+                x=[r["median_end_step"] for r in seeds],
+                y=[r["mean_final_x"] for r in seeds],
+                mode="markers",
+                marker={"color": color, "size": 10},
+                name=NAMES[agent],
+                showlegend=legend,
+                text=[f"seed {r['seed']}" for r in seeds],
+            ),
+            row=1,
+            col=col,
+        )
+        episodes = [e for r in seeds for e in r["episodes"]]
+        fig.add_trace(
+            go.Scatter(
+                x=[e["torso_pitch"] for e in episodes],
+                y=[e["torso_height"] for e in episodes],
+                mode="markers",
+                marker={
+                    "color": color,
+                    "size": 7,
+                    "symbol": ["circle" if e["photo_finish"] else "x" for e in episodes],
+                },
+                name=f"{NAMES[agent]}: last step of an episode",
+                showlegend=False,
+            ),
+            row=1,
+            col=col + 1,
+        )
+    fig.add_vline(
+        x=float(photo_finish.FINISH_FRACTION_OF_T) * limit,
+        line={"color": "#888", "dash": "dot"},
+        row=1,
+        col=col,
+    )
+    fig.add_vline(
+        x=photo_finish.FORWARD_PITCH_RAD, line={"color": "#888", "dash": "dot"}, row=1, col=col + 1
+    )
+    fig.add_hline(
+        y=photo_finish.LOW_TORSO_M, line={"color": "#888", "dash": "dot"}, row=1, col=col + 1
+    )
+    fig.update_xaxes(title_text="median end step", row=1, col=col)
+    fig.update_yaxes(title_text="final x (m)", row=1, col=col)
+    fig.update_xaxes(title_text="torso pitch (rad, + forward)", row=1, col=col + 1)
+    fig.update_yaxes(title_text="torso height (m)", row=1, col=col + 1)

@@ -13,6 +13,7 @@ from tl_core.time_limits import ALL_SWITCHES
 
 COLORS = {s.name: s.hex_color for s in ALL_SWITCHES}
 NAMES = {s.name: s.label for s in ALL_SWITCHES}
+VERDICT_COLORS = {"holds": "#137333", "inconclusive": "#9e9e9e", "fails": "#b3261e"}
 
 
 def band(

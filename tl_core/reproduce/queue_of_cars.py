@@ -8,7 +8,8 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from tl_core.analysis import queue_of_cars
-from tl_core.reproduce.figure import ClaimResult, Context, FigureResult
+from tl_core.analysis.verdicts import beyond, compare
+from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, verdict_of
 from tl_core.runs.spec import RunSpec
 
 
@@ -16,8 +17,11 @@ class QueueOfCars:
     name, title, paper = "queue-of-cars", "Queue of Cars", "Fig. 2, section 2.3"
 
     def needs(self, ctx: Context) -> list[RunSpec]:
-        self.seeds = ctx.seeds_for("queue-of-cars-ppo", 1)
-        return ctx.specs("queue-of-cars-ppo", ["ta", "standard"], self.seeds)
+        if not ctx.quick:
+            return ctx.campaign_specs("fig2-queue-of-cars")
+        return ctx.specs(
+            "queue-of-cars-ppo", ["ta", "standard"], ctx.seeds_for("queue-of-cars-ppo", 1)
+        )
 
     def build(self, ctx: Context, specs: list[RunSpec]) -> FigureResult:
         config = specs[0].config
@@ -28,41 +32,77 @@ class QueueOfCars:
             3,
             subplot_titles=("TA-PPO (learned)", "PPO (learned)", "optimum (backward induction)"),
         )
-        agreement = {}
+        returns: dict[str, list[float]] = {}
+        per_seed_p: dict[str, list[np.ndarray]] = {}
         for column, agent in enumerate(("ta", "standard"), start=1):
-            group = [s for s in specs if s.agent == agent]
-            policies = [ctx.policy(s) for s in group]
-            per_seed = [
-                queue_of_cars.policy_p_dangerous(pol, limit, agent == "ta") for pol in policies
+            group = sorted((s for s in specs if s.agent == agent), key=lambda s: s.seed)
+            per_seed_p[agent] = [
+                queue_of_cars.policy_p_dangerous(ctx.policy(s), limit, agent == "ta") for s in group
             ]
-            p = np.mean(per_seed, 0)
-            agreement[agent] = [queue_of_cars.agreement(q, limit, gamma) for q in per_seed]
+            returns[agent] = [
+                queue_of_cars.expected_return(p, limit, gamma) for p in per_seed_p[agent]
+            ]
+            p = np.mean(per_seed_p[agent], 0)
             fig.add_trace(_p_dangerous_heatmap(p, limit, showscale=column == 1), row=1, col=column)
         fig.add_trace(_p_dangerous_heatmap(optimum, limit, showscale=False), row=1, col=3)
         fig.update_layout(height=420, title="P(dangerous) by slot (x) and remaining time (y)")
         fig.update_xaxes(title="slot")
-        ta, standard = np.mean(agreement["ta"]), np.mean(agreement["standard"])
+        seeds = sorted({s.seed for s in specs})
+        best = queue_of_cars.best_time_unaware(limit, gamma)
+        top = queue_of_cars.optimum_return(limit, gamma)
+        beyond_unaware = beyond(returns["ta"], best.stochastic_return, above=True)
+        ta_better = compare(returns["ta"], returns["standard"])
+        spread = queue_of_cars.seed_spread(per_seed_p["standard"])
         claims = [
             ClaimResult(
-                "a time-aware PPO agent can optimally adapt to the remaining time and "
-                "its distance to the goal",
-                f"TA-PPO agrees with the optimum on {ta:.0%} of the reachable cells "
-                "with a clear optimal action",
-                bool(ta >= 0.9),
+                "Fig. 2",
+                "time-unaware agents cannot adapt to the remaining time: the best of them "
+                "falls short of the optimum",
+                "the exact return of the time-limited optimum (backward induction) against "
+                "the best time-unaware policy (all 512 deterministic ones, then gradient "
+                "ascent over stochastic ones)",
+                f"optimum {top:.4f}; best time-unaware {best.stochastic_return:.4f} "
+                f"(P(dangerous) {best.stochastic_p[0]:.3f} in every slot; the best "
+                f"deterministic: {best.deterministic_return:.4f}, "
+                f"{best.deterministic_ties} of 512 tie)",
+                verdict_of(best.stochastic_return < top - 1e-6),
+                analytic=True,
             ),
             ClaimResult(
-                "time-unaware agents cannot adapt to the remaining time and can only "
-                "learn a fixed combination of actions based on the position",
-                f"standard PPO agrees on {standard:.0%} (one action per slot at "
-                "every remaining time)",
-                bool(standard < ta and standard < 0.9),
+                "Fig. 2",
+                "a time-aware PPO agent can optimally adapt to the remaining time and "
+                "its distance to the goal",
+                "per seed, the exact expected return of TA-PPO's policy; holds when over the "
+                "best time-unaware policy's by 2 s.e.",
+                f"TA-PPO {np.mean(returns['ta']):.4f} against the optimum's {top:.4f} and the "
+                f"best time-unaware {best.stochastic_return:.4f}",
+                beyond_unaware.verdict,
+                seeds,
+                {"TA-PPO return": returns["ta"]},
+                beyond_unaware.mean,
+                beyond_unaware.se,
+            ),
+            ClaimResult(
+                "Fig. 2",
+                "standard PPO learns various suboptimal strategies depending on the seed",
+                "per seed, the exact return of TA-PPO minus standard PPO's; holds when over "
+                "0 by 2 s.e.; beside it, the distinct greedy overtaking patterns over seeds",
+                f"standard PPO {np.mean(returns['standard']):.4f}; "
+                f"{spread['distinct_greedy_patterns']} distinct patterns over "
+                f"{spread['seeds']} seeds, P(dangerous) varying by "
+                f"{spread['mean_std_p_dangerous']:.2f} (std over seeds, mean over cells)",
+                ta_better.verdict,
+                seeds,
+                {"TA-PPO return": returns["ta"], "PPO return": returns["standard"]},
+                ta_better.difference,
+                ta_better.se,
             ),
         ]
         return FigureResult(
             self.name,
             self.title,
             self.paper,
-            f"PPO, T={limit}, {config['steps']} steps, seeds {self.seeds}",
+            f"PPO, T={limit}, gamma={gamma}, {config['steps']:,} steps, seeds {seeds}",
             claims,
             [fig],
         )

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from tl_core.reproduce.figure import FigureResult
+from tl_core.reproduce.figure import ClaimResult, FigureResult
 
 STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1100px; color: #222; }
@@ -16,13 +16,43 @@ table { border-collapse: collapse; width: 100%; margin: 0.5em 0 1em; }
 td, th { border: 1px solid #ddd; padding: 0.35em 0.6em; vertical-align: top; text-align: left; }
 th { background: #f4f4f4; } .holds { color: #137333; font-weight: bold; }
 .fails { color: #b3261e; font-weight: bold; } .note { color: #555; font-style: italic; }
+.inconclusive { color: #8a5a00; font-weight: bold; } .analytic { color: #555; }
 .quick { background: #fff4ce; padding: 0.6em 1em; border: 1px solid #e8c547; }
+table.seeds { width: auto; font-size: 0.9em; } table.seeds td { text-align: right; }
+details { margin: 0.2em 0 0.8em; }
 """
 
 
-def verdict(holds: bool) -> str:
+def verdict(claim: ClaimResult) -> str:
+    label = f'<span class="{claim.verdict}">{claim.verdict}</span>'
+    return label + ('<br><span class="analytic">analytic</span>' if claim.analytic else "")
+
+
+def measured(claim: ClaimResult) -> str:
+    text = html.escape(claim.measured)
+    if claim.mean is not None:
+        se = "" if claim.se is None else f" ± {claim.se:.3g}"
+        text += f"<br><b>{claim.mean:.3g}{se}</b>"
+        if claim.seeds:
+            text += f" over {len(claim.seeds)} seeds"
+    return text
+
+
+def per_seed_table(claim: ClaimResult) -> str:
+    """The claim's numbers seed by seed, folded away under its row."""
+    if not claim.per_seed or not claim.seeds:
+        return ""
+    names = list(claim.per_seed)
+    rows = "".join(
+        f"<tr><td>{seed}</td>"
+        + "".join(f"<td>{claim.per_seed[name][i]:.4g}</td>" for name in names)
+        + "</tr>"
+        for i, seed in enumerate(claim.seeds)
+    )
+    header = "".join(f"<th>{html.escape(name)}</th>" for name in names)
     return (
-        '<span class="holds">holds</span>' if holds else '<span class="fails">does not hold</span>'
+        f"<details><summary>per seed: {html.escape(claim.measure)}</summary>"
+        f"<table class='seeds'><tr><th>seed</th>{header}</tr>{rows}</table></details>"
     )
 
 
@@ -52,16 +82,19 @@ def write_report(results: list[FigureResult], out: Path, settings: dict[str, Any
             "</p>"
         )
     parts.append(
-        "<h2>Claims</h2><table><tr><th>figure</th><th>the paper</th>"
-        "<th>measured here</th><th>verdict</th></tr>"
+        "<h2>Claims</h2><p>Verdicts: <i>holds</i> and <i>fails</i> by the measure named with "
+        "each claim, fixed in the code before the numbers were in; <i>inconclusive</i> where "
+        "a difference is within 2 standard errors over seeds. <i>analytic</i>: checked "
+        "against an exact solution.</p><table><tr><th>figure</th><th>the paper</th>"
+        "<th>measure</th><th>measured here (mean ± s.e.)</th><th>verdict</th></tr>"
     )
     for result in results:
         for claim in result.claims:
             parts.append(
-                f"<tr><td><a href='#{result.name}'>{html.escape(result.title)}</a>"
-                f"</td><td>“{html.escape(claim.claim)}”</td>"
-                f"<td>{html.escape(claim.measured)}</td><td>{verdict(claim.holds)}</td>"
-                "</tr>"
+                f"<tr><td><a href='#{result.name}'>{html.escape(claim.figure)}: "
+                f"{html.escape(result.title)}</a></td><td>“{html.escape(claim.claim)}”</td>"
+                f"<td>{html.escape(claim.measure)}</td><td>{measured(claim)}</td>"
+                f"<td>{verdict(claim)}</td></tr>"
             )
     parts.append("</table>")
     for result in results:
@@ -76,9 +109,10 @@ def write_report(results: list[FigureResult], out: Path, settings: dict[str, Any
             parts.append("<table><tr><th>the paper</th><th>measured here</th><th>verdict</th></tr>")
             for claim in result.claims:
                 parts.append(
-                    f"<tr><td>“{html.escape(claim.claim)}”</td>"
-                    f"<td>{html.escape(claim.measured)}</td>"
-                    f"<td>{verdict(claim.holds)}</td></tr>"
+                    f"<tr><td>“{html.escape(claim.claim)}”<br><small>measure: "
+                    f"{html.escape(claim.measure)}</small></td>"
+                    f"<td>{measured(claim)}{per_seed_table(claim)}</td>"
+                    f"<td>{verdict(claim)}</td></tr>"
                 )
             parts.append("</table>")
         for index, figure in enumerate(result.figures):

@@ -3,15 +3,27 @@ time-aware and PEB Q-learning learn, beside the exact ones, and the paper's clai
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from tl_core.analysis.two_goal import exact_q
+from tl_core.analysis.two_goal import (
+    cell_name,
+    cells_heading_for_the_far_goal,
+    exact_q,
+    greedy_walk,
+    leaking_cells,
+)
+from tl_core.analysis.verdicts import beyond
 from tl_core.presets import get_preset, resolve
-from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, by_agent, env_model
+from tl_core.reproduce.figure import (
+    ClaimResult,
+    Context,
+    FigureResult,
+    by_agent,
+    env_model,
+    verdict_of,
+)
 from tl_core.runs.spec import RunSpec
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE
 
@@ -74,46 +86,85 @@ class TwoGoal:
         fig.update_xaxes(showticklabels=False)
         fig.update_yaxes(showticklabels=False)
 
-        standard = tables["standard"]
-        beside = [standard[3].max(), standard[9].max(), standard[15].max(), standard[21].max()]
-        error = np.abs(standard - fixed_point)[~model.terminal].max() / np.abs(fixed_point).max()
+        runs = {
+            agent: sorted(group, key=lambda s: s.seed) for agent, group in by_agent(specs).items()
+        }
+        seeds = [s.seed for s in runs["standard"]]
+        per_seed = {agent: [ctx.arrays(s)["q"] for s in group] for agent, group in runs.items()}
+        beside = [[q[cell].max() for q in per_seed["standard"]] for cell in (3, 9, 15, 21)]
+        converged = np.allclose(np.mean(beside, 1), [49, 49, 19, 19], rtol=0.01)
+        leaks = [leaking_cells(q, limit, gamma) for q in per_seed["standard"]]
+        leak = beyond([len(cells) for cells in leaks], 0.0, above=True)
+        exact_leaks = leaking_cells(fixed_point, limit, gamma)
+        far = [cells_heading_for_the_far_goal(q) for q in per_seed["standard"]]
+        far_exact = cells_heading_for_the_far_goal(fixed_point)
         unique = [
             (tau, s)
             for tau in range(1, limit + 1)
             for s in np.flatnonzero(~model.terminal)
             if np.sort(optimum[tau, s])[-1] - np.sort(optimum[tau, s])[-2] > 1e-6
         ]
-        same = np.mean(
-            [tables["ta"][tau, s].argmax() == optimum[tau, s].argmax() for tau, s in unique]
-        )
-        reach_50 = np.mean(
-            [_walk(model, tables["peb"], s) == 4 for s in np.flatnonzero(~model.terminal)]
-        )
+        same = [
+            float(np.mean([q[tau, s].argmax() == optimum[tau, s].argmax() for tau, s in unique]))
+            for q in per_seed["ta"]
+        ]
+        reach_50 = [
+            float(np.mean([greedy_walk(q, s) == 4 for s in np.flatnonzero(~model.terminal)]))
+            for q in per_seed["peb"]
+        ]
         claims = [
             ClaimResult(
+                "Fig. 1",
                 "the greedy values of the cells adjacent to the top-right and "
                 "bottom-left goals converge to 49 and 19",
-                f"standard agent: {', '.join(_fmt(v) for v in beside)} (seed mean)",
-                bool(np.allclose(beside, [49, 49, 19, 19], rtol=0.01)),
+                "the standard agent's greedy value beside each goal, mean over seeds, "
+                "within 1% of 49, 49, 19, 19",
+                f"standard agent: {', '.join(_fmt(np.mean(v)) for v in beside)} (seed mean)",
+                verdict_of(bool(converged)),
+                seeds,
+                {f"cell {cell_name(c)}": v for c, v in zip((3, 9, 15, 21), beside, strict=True)},
             ),
             ClaimResult(
+                "Fig. 1",
                 "values from out-of-reach cells leak into its value function",
-                f"learned table within {error:.2%} of the exact aliased fixed point "
-                f"(centre cell {standard[12].max():.1f}; exact time-limited value "
-                f"{optimum[limit, 12].max():.1f})",
-                bool(error <= 0.01),
+                "per seed, the cells whose greedy value exceeds the time-limited optimum by "
+                "over one step's cost although no goal is within reach of them "
+                "(analysis.two_goal.leaking_cells); holds when over 0 by 2 s.e.",
+                f"leaking cells: {_names(leaks)}; the exact time-unaware fixed point leaks "
+                f"into {', '.join(c.name for c in exact_leaks)} (by "
+                f"{np.mean([c.excess for c in exact_leaks]):.1f} on average); the standard "
+                f"agent heads for +50 although +20 is nearer from {_names(far)} (exact: "
+                f"{', '.join(cell_name(c) for c in far_exact)})",
+                leak.verdict,
+                seeds,
+                {
+                    "leaking cells": [float(len(c)) for c in leaks],
+                    "cells heading for +50": [float(len(c)) for c in far],
+                },
+                leak.mean,
+                leak.se,
             ),
             ClaimResult(
+                "Fig. 1",
                 "the time-aware agent learns the optimal policy: the closest goal "
                 "when there is enough time, stay in place otherwise",
-                f"greedy action equals backward induction in {same:.0%} of the "
-                f"{len(unique)} (cell, remaining time) pairs with a unique optimum",
-                bool(same >= 0.99),
+                f"per seed, the share of the {len(unique)} (cell, remaining time) pairs with a "
+                "unique optimum where the greedy action is backward induction's; holds when "
+                "every seed has them all",
+                f"greedy action equals backward induction in {np.mean(same):.0%} of the pairs",
+                verdict_of(min(same) >= 1.0),
+                seeds,
+                {"agreement": same},
             ),
             ClaimResult(
+                "Fig. 1",
                 "the PEB agent learns to go for the most rewarding goal",
-                f"greedy walks reach the 50 goal from {reach_50:.0%} of the cells",
-                bool(reach_50 == 1.0),
+                "per seed, the share of the cells from which the greedy walk reaches the +50 "
+                "goal; holds when every seed reaches it from every cell",
+                f"greedy walks reach the 50 goal from {np.mean(reach_50):.0%} of the cells",
+                verdict_of(min(reach_50) >= 1.0),
+                seeds,
+                {"reach +50": reach_50},
             ),
         ]
         return FigureResult(
@@ -127,14 +178,15 @@ class TwoGoal:
         )
 
 
-def _walk(model: Any, q: np.ndarray, state: int, steps: int = 20) -> int:
-    """Where the greedy policy of `q` leads from `state` in at most `steps` steps."""
-    for _ in range(steps):
-        if model.terminal[state]:
-            break
-        state = int(model.transitions[state, q[state].argmax()].argmax())
-    return state
-
-
 def _fmt(value: float) -> str:
     return f"{value:.3g}"
+
+
+def _names(per_seed: list[list]) -> str:
+    """The cells named in every seed's list, or how many each seed has when they differ."""
+    names = [
+        sorted(c.name if hasattr(c, "name") else cell_name(c) for c in cells) for cells in per_seed
+    ]
+    if all(n == names[0] for n in names):
+        return ", ".join(names[0]) or "none"
+    return "per seed " + ", ".join(str(len(n)) for n in names)
