@@ -52,7 +52,7 @@ def test_a_finished_variant_is_written_once_with_each_seeds_numbers(tmp_path):
         for entry in result["runs"]:
             spec = specs[(entry["agent"], entry["seed"])]
             assert entry["run_key"] == spec.key
-            assert [p["step"] for p in entry["curve"]] == [512, 1024]
+            assert entry["curve"]["step"] == [512, 1024]
             assert entry["metrics"]["steps"] == 1024 and entry["metrics"]["group_size"] == 2
             policy = load_checkpoint(out / entry["policy"])
             assert policy["config"] == spec.config and policy["seed"] == entry["seed"]
@@ -140,7 +140,7 @@ def test_an_interrupted_variant_goes_on_from_its_checkpoints_as_groups(tmp_path)
     result = json.loads(path.read_text())
     assert sorted(r["seed"] for r in result["runs"]) == [0, 0, 1000, 1000]
     for entry in result["runs"]:
-        assert [p["step"] for p in entry["curve"]] == list(range(512, 8193, 512))
+        assert entry["curve"]["step"] == list(range(512, 8193, 512))
         assert entry["metrics"]["steps"] == 8192
 
 

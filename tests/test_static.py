@@ -44,7 +44,9 @@ def test_tl_static_verify_quick_remeasures_every_checkpoint():
     assert completed.returncode == 0, completed.stdout + completed.stderr
     results = json.loads(completed.stdout)
     checkpoints = [a.name for a in shipped.ARTIFACTS]
-    assert sorted(r["name"] for r in results) == sorted(checkpoints)
+    campaign = [r for r in results if r["name"].startswith("campaign/")]
+    assert sorted(r["name"] for r in results if r not in campaign) == sorted(checkpoints)
+    assert campaign  # the committed evaluations are re-measured too
     assert all(r["ok"] and r["measured"] is not None for r in results)
 
 
@@ -139,3 +141,29 @@ def test_every_manifest_entry_resolves_to_a_run_a_view_asks_for(tmp_path):
         assert run is not None and run["status"] == "done"
         assert store.latest_snapshot(run["id"]) is not None  # what the view plays
     store.close()
+
+
+def test_verify_remeasures_the_campaigns_evaluations_and_names_one_that_drifted(tmp_path):
+    """The committed Fig. 5 evaluations come back from their policies; a number changed in
+    the variant's JSON fails, by name, and the others still pass."""
+    from tl_core.campaign import verify
+    from tl_core.campaign.results import CAMPAIGN_DIR
+
+    source = CAMPAIGN_DIR / "fig5-photo-finish"
+    copy = tmp_path / "campaign" / "fig5-photo-finish"
+    shutil.copytree(source / "policies" / "gamma0.99", copy / "policies" / "gamma0.99")
+    result = json.loads((source / "gamma0.99.json").read_text())
+    result["runs"] = result["runs"][:2]
+    assert all("evaluation" in run for run in result["runs"])
+    result["runs"][1]["evaluation"]["episodes"][0]["final_x"] += 1.0  # as if it had drifted
+    (copy / "gamma0.99.json").write_text(json.dumps(result))
+    checks = verify.verify(tmp_path / "campaign", quick=True)
+    failed = [c for c in checks if not c["ok"]]
+    run = result["runs"][1]
+    assert [(c["name"], c["metric"]) for c in failed] == [
+        (
+            f"campaign/fig5-photo-finish/gamma0.99:{run['agent']}-seed{run['seed']}",
+            "episode 1 final x",
+        )
+    ]
+    assert len(checks) == 2 * 2 * verify.QUICK_EPISODES  # end step and final x, 2 episodes

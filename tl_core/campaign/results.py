@@ -47,7 +47,9 @@ class CampaignRun:
 
     @property
     def curve(self) -> list[dict[str, Any]]:
-        return self.entry["curve"]
+        from tl_core.campaign.runner import points
+
+        return points(self.entry["curve"])
 
     @property
     def evaluation(self) -> dict[str, Any] | None:

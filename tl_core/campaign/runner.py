@@ -183,7 +183,7 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
             "seed": spec.seed,
             "run_key": spec.key,
             "metrics": run["metrics"],
-            "curve": [_point(p) for p in manager.curve(run_id)],
+            "curve": columns([_point(p) for p in manager.curve(run_id)]),
         }
         if item.experiment.ship_policies and spec.kind == "tabular":
             table = _ship_table(manager, run, spec, path.parent / "tables" / item.variant.name)
@@ -208,7 +208,7 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
         },
         "runs": runs,
     }
-    _write_atomically(path, json.dumps(result, indent=1, allow_nan=False) + "\n")
+    _write_atomically(path, dump(result))
     return path
 
 
@@ -229,8 +229,26 @@ def measure_variant(item: VariantState, out: Path) -> Path:
             continue
         checkpoint = load_checkpoint(out / entry["policy"])
         entry["evaluation"] = measure(checkpoint["policy"], checkpoint["config"])
-        _write_atomically(path, json.dumps(result, indent=1, allow_nan=False) + "\n")
+        _write_atomically(path, dump(result))
     return path
+
+
+def dump(result: dict[str, Any]) -> str:
+    """A variant's JSON, compact: its curves are a third of static/ at the campaign's scale."""
+    return json.dumps(result, separators=(",", ":"), allow_nan=False) + "\n"
+
+
+def columns(points: list[dict[str, Any]]) -> dict[str, list[Any]]:
+    """A learning curve as one list per key ({"step": [...], "return": [...], ...})."""
+    return {key: [point.get(key) for point in points] for key in CURVE_KEYS}
+
+
+def points(curve: dict[str, list[Any]] | list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A curve written by `columns` (or as a list of points) as a list of points."""
+    if isinstance(curve, list):
+        return curve
+    keys = list(curve)
+    return [dict(zip(keys, values, strict=True)) for values in zip(*curve.values(), strict=True)]
 
 
 def _point(point: dict[str, Any]) -> dict[str, Any]:
