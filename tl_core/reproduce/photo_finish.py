@@ -15,7 +15,7 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from tl_core.analysis import photo_finish
+from tl_core.analysis import dive_timing, photo_finish
 from tl_core.analysis.verdicts import compare
 from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, by_agent
 from tl_core.reproduce.plotting import COLORS, NAMES
@@ -62,6 +62,7 @@ class PhotoFinish:
                 continue
             _draw(fig, records, limit, 2 * index + 1, index == 0)
             claims += _claims(records, gamma, limit)
+            notes.append(_dive_note(ctx, [s for s in group if s.agent == "ta"], gamma))
         fig.update_layout(height=420, title=f"Hopper, T={limit}: how the evaluation episodes end")
         seeds = sorted({s.seed for s in specs})
         steps = sorted({int(s.config["steps"]) for s in specs})
@@ -76,6 +77,32 @@ class PhotoFinish:
             [fig],
             notes,
         )
+
+
+def _dive_note(ctx: Context, specs: list[RunSpec], gamma: float) -> str:
+    """How much the objective would gain if the TA agents dived at T rather than where they
+    fall (`tl_core.analysis.dive_timing`)."""
+    from tl_core.campaign.measures import EVAL_SEED
+
+    gains = [
+        gain
+        for spec in specs
+        for gain in dive_timing.dive_gains(
+            ctx.policy(spec), spec.config, photo_finish.DEFAULT_EPISODES, EVAL_SEED
+        )
+    ]
+    if not gains:
+        return f"γ={gamma:g}: no TA episode falls before T."
+    discounted = np.median([g["gain"] for g in gains])
+    undiscounted = np.median([g["undiscounted_gain"] for g in gains])
+    return (
+        f"γ={gamma:g}: {len(gains)} TA episodes fall before T (median step "
+        f"{np.median([g['end_step'] for g in gains]):.0f}). Diving at T instead (the same last "
+        f"{dive_timing.DIVE_STEPS} steps moved to the limit, the hopping before them kept up "
+        f"at its mean reward) would add a median {discounted:.1%} to the return at "
+        f"γ={gamma:g}, and {undiscounted:.1%} undiscounted: how strongly each objective asks "
+        "for the photo finish."
+    )
 
 
 def _record(ctx: Context, spec: RunSpec) -> dict[str, Any]:

@@ -50,7 +50,7 @@ def reproduce(
         s.run_id: f"{spec.preset} {spec.agent} seed {spec.seed}"
         for s, spec in zip(submissions, unique.values(), strict=True)
     }
-    display = ProgressDisplay(manager, labels) if show_progress else None
+    display = ProgressDisplay(manager, labels) if show_progress and labels else None
     try:
         statuses = manager.wait(list(labels))
     finally:
