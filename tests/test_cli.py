@@ -115,3 +115,48 @@ def test_bad_input_is_one_line_on_stderr_and_exit_code_2(args, message):
     assert "Traceback" not in completed.stderr
     assert len(completed.stderr.strip().splitlines()) == 1
     assert completed.stdout == ""
+
+
+def test_sigterm_stops_training_as_ctrl_c_does_and_leaves_the_run_resumable(tmp_path):
+    """A session that ends kills its commands with SIGTERM: the manager closes, and the run
+    in progress is marked interrupted (failed, with its checkpoints), not left "running"."""
+    import signal
+    import time
+
+    from tl_core.runs import RunStore
+
+    store = tmp_path / "runs.sqlite"
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tl_core.cli",
+            "train",
+            "hopper",
+            "--steps",
+            "400000",
+            "--seed-list",
+            "0",
+            "--store",
+            str(store),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            runs = RunStore(store).list() if store.exists() else []
+            if runs and runs[0]["status"] == "running" and runs[0]["step"] > 0:
+                break
+            time.sleep(0.5)
+        else:
+            raise AssertionError("the run never started")
+        process.send_signal(signal.SIGTERM)
+        _, stderr = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 130 and "interrupted" in stderr
+    [run] = RunStore(store).list()
+    assert run["status"] == "failed" and "interrupted" in run["error"]

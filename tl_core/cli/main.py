@@ -177,6 +177,7 @@ def build_parser(extensions: Sequence[Extension] = ()) -> argparse.ArgumentParse
 
 def main(argv: Sequence[str] | None = None, extensions: Sequence[Extension] = ()) -> int:
     parser = build_parser(extensions)
+    _interrupt_on_sigterm()
     handlers = dict(COMMANDS)
     for _, extra in extensions:
         handlers.update(extra)
@@ -193,6 +194,21 @@ def main(argv: Sequence[str] | None = None, extensions: Sequence[Extension] = ()
     except KeyboardInterrupt:
         print("tl: interrupted", file=sys.stderr)
         return 130
+
+
+def _interrupt_on_sigterm() -> None:
+    """A SIGTERM (a session's end, `kill`) stops a command as Ctrl-C does: its run manager
+    closes, so runs still going are marked interrupted and can go on from their
+    checkpoints."""
+    import signal
+    import threading
+
+    def interrupt(signum, frame) -> None:
+        raise KeyboardInterrupt
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    if main_thread and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, interrupt)
 
 
 def _emit(result: Any, as_json: bool, text: str) -> None:
