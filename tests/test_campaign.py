@@ -70,7 +70,13 @@ def test_a_finished_variant_is_written_once_with_each_seeds_numbers(tmp_path):
 
 def test_the_campaign_is_the_papers_programme():
     names = [e.name for e in EXPERIMENTS]
-    assert names[:2] == ["fig5-photo-finish", "fig6-hopper"]  # the headline demos first
+    # the headline demos first, with the two cheap figures (minutes) between them
+    assert names[:4] == [
+        "fig5-photo-finish",
+        "fig4-inverted-pendulum",
+        "fig2-queue-of-cars",
+        "fig6-hopper",
+    ]
     assert len(set(names)) == len(names)
     assert {e.name for e in EXPERIMENTS if e.name.startswith("fig3-")} == {
         f"fig3-{task}"

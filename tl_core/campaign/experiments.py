@@ -122,20 +122,6 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         measure="photo-finish",
     ),
     Experiment(
-        "fig6-hopper",
-        "Fig. 6",
-        "hopper-peb",
-        ("peb", "standard"),
-        (
-            Variant("T200", ("time_limit=200", "steps=3000000")),
-            Variant("T300", ("time_limit=300", "steps=3000000")),
-            Variant("T1000", ("time_limit=1000", "steps=3000000"), agents=("standard",)),
-        ),
-        FIG6_BUDGET,
-        measure="survival",
-    ),
-    *(_fig3(task) for task in FIG3_CHEAP),
-    Experiment(
         "fig4-inverted-pendulum",
         "Fig. 4",
         "inverted-pendulum-values",
@@ -151,6 +137,20 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         (Variant("preset", ()),),
         "the preset's 400k steps.",
     ),
+    Experiment(
+        "fig6-hopper",
+        "Fig. 6",
+        "hopper-peb",
+        ("peb", "standard"),
+        (
+            Variant("T200", ("time_limit=200", "steps=3000000")),
+            Variant("T300", ("time_limit=300", "steps=3000000")),
+            Variant("T1000", ("time_limit=1000", "steps=3000000"), agents=("standard",)),
+        ),
+        FIG6_BUDGET,
+        measure="survival",
+    ),
+    *(_fig3(task) for task in FIG3_CHEAP),
     Experiment(
         "fig6-walker",
         "Fig. 6",
