@@ -71,6 +71,9 @@ class Dashboard:
             imported = import_into(self.manager.store, should_stop=self._stopping.is_set)
             if imported:
                 log.info("shipped runs added to the store: %s", ", ".join(imported))
+            campaign = import_campaign_runs(self.manager.store, should_stop=self._stopping.is_set)
+            if campaign:
+                log.info("campaign runs added to the store: %d", len(campaign))
         except Exception:
             log.exception("cannot add the shipped checkpoints to the store")
         finally:
@@ -112,3 +115,24 @@ class Dashboard:
         self.server.stop()
         self.manager.close()
         self._stopped.set()
+
+
+def import_campaign_runs(store, should_stop=lambda: False) -> list[str]:
+    """Every committed variant of the campaign experiments the views play, as finished runs
+    of `store`, so each view's campaign settings play at once (and so do its other
+    variants, e.g. the photo finish at the other γ). The variants the views prefer first."""
+    from app.views import VIEWS, load_view
+    from tl_core.campaign.demos import import_variant
+    from tl_core.campaign.results import committed
+
+    results = committed()
+    preferred: list[tuple[str, str]] = []
+    for view in VIEWS:
+        experiment, variants = getattr(load_view(view), "campaign", None) or ("", ())
+        preferred += [(experiment, variant) for variant in variants]
+        preferred += [(e, v) for e, v in results.variants if e == experiment]
+    imported: list[str] = []
+    for experiment, variant in dict.fromkeys(preferred):  # in order, once each
+        if (experiment, variant) in results.variants and not should_stop():
+            imported += import_variant(store, experiment, variant, results)
+    return imported

@@ -294,3 +294,27 @@ def test_players_of_the_same_scene_share_one_simulation():
     finally:
         for p in (leader, mirror, other):
             p.close()
+
+
+def test_the_photo_finish_plays_the_campaigns_typical_seeds_and_says_which(server, browser):
+    """Opened, the view plays the committed campaign's agents at once: for each agent the seed
+    nearest the median of Fig. 5's measure, named in its lane and in the panel."""
+    from app.views.photo_finish import PhotoFinishView
+    from tl_core.campaign.demos import demo_variant
+
+    demo = demo_variant(*PhotoFinishView.campaign)
+    assert demo is not None  # static/campaign has Fig. 5
+    page = browser.new_page(viewport={"width": 1400, "height": 850})
+    page.goto(server.url)
+    page.get_by_role("combobox", name="View").wait_for(timeout=30_000)
+    choose_view(page, view_title("photo-finish"))
+    for agent, label in (("ta", "TA"), ("standard", "Standard")):
+        seed = demo.demos[agent].seed
+        page.get_by_text(re.compile(rf"{label} \(seed {seed}\): policy after")).first.wait_for(
+            timeout=60_000
+        )
+    text = page.locator("body").inner_text()
+    assert "Playing the campaign's agents" in text
+    assert f"seed {demo.demos['ta'].seed}, the typical one of 10" in text
+    assert "untrained policy" not in text
+    page.close()

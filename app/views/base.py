@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from app.binding import BoundRun, RunBinding
 from app.throttle import Throttle
 from app.ticker import Ticker
+from tl_core.campaign.demos import demo_variant
 from tl_core.presets import PresetError, get_preset, resolve
 from tl_core.runs import specs_for
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
@@ -42,6 +43,9 @@ class View:
     gamma_control: ClassVar[bool] = True
     default_seeds: ClassVar[int] = 3
     max_seeds: ClassVar[int] = 10
+    # the campaign experiment whose agents the view plays, and its variants by preference:
+    # the first one committed sets the view's starting settings and its seeds
+    campaign: ClassVar[tuple[str, tuple[str, ...]] | None] = None
 
     def __init__(self, session: ViewHost) -> None:
         self.session = session
@@ -57,7 +61,8 @@ class View:
         self._redraw = Throttle(self._safe_redraw, REDRAW_HZ)
         self._settle: threading.Timer | None = None
         self._tickers: list[Ticker] = []
-        self.config, _ = resolve(get_preset(self.preset), [])
+        self.demo = demo_variant(*self.campaign) if self.campaign else None
+        self.config, _ = resolve(get_preset(self.preset), self._campaign_overrides())
         self.folder = self.gui.add_folder(self.title)
         with self.folder:
             if self.summary:
@@ -88,6 +93,7 @@ class View:
             initial = min(max(int(self.config.time_limit), low), high)
             self.time_limit_slider = gui.add_slider("Time limit T", low, high, 1, initial)
         self.seeds_slider = gui.add_slider("Seeds", 1, self.max_seeds, 1, self.default_seeds)
+        self.demo_note = gui.add_markdown(self._demo_text()) if self.demo else None
         buttons = gui.add_button_group("Runs", ("Train", "Stop"))
         self.progress = gui.add_progress_bar(0.0, animated=False)
         self.status = gui.add_markdown("*status:* starting")
@@ -117,6 +123,30 @@ class View:
             return list(self.compare_variants)
         return [Switches(bool(self.ta_box.value), bool(self.peb_box.value))]
 
+    def _campaign_overrides(self) -> list[str]:
+        return list(self.demo.overrides) if self.demo else []
+
+    def plays_campaign(self) -> bool:
+        """Whether the settings are the campaign variant's: its seeds, and its runs."""
+        if self.demo is None:
+            return False
+        start, _ = resolve(get_preset(self.preset), self._campaign_overrides())
+        now, _ = resolve(get_preset(self.preset), self._campaign_overrides() + self.overrides())
+        return now == start
+
+    def _demo_text(self) -> str:
+        demo = self.demo
+        if demo is None or not self.plays_campaign():
+            return ""
+        agents = "; ".join(
+            f"{Switches.parse(agent).label}: {pick.describe()}"
+            for agent, pick in demo.demos.items()
+        )
+        return (
+            f"*Playing the campaign's agents* ({demo.experiment}, {demo.variant}: "
+            f"{', '.join(demo.overrides) or 'the preset'}). {agents}."
+        )
+
     def overrides(self) -> list[str]:
         """`--set` style overrides from the controls (a subclass may add its own)."""
         out = []
@@ -143,13 +173,23 @@ class View:
         count = self._checked_int(self.seeds_slider, 1, self.max_seeds)
         return list(get_preset(self.preset).seeds[:count])
 
+    def seeds_for(self, variant: Switches) -> list[int]:
+        """The seeds of one agent: while the settings are the campaign's, its demo seed first
+        (the typical one of the ten), then the campaign's others."""
+        if self.demo is not None and variant.name in self.demo.demos and self.plays_campaign():
+            return self.demo.seeds_for(variant.name, len(self.seeds()))
+        return self.seeds()
+
     def specs(self) -> dict[str, list]:
         preset = get_preset(self.preset)
-        config, _ = resolve(preset, self.overrides())
+        config, _ = resolve(preset, self._campaign_overrides() + self.overrides())
         self.config = config
-        seeds = self.seeds()
+        if self.demo_note is not None:
+            self.demo_note.content = self._demo_text()
         return {
-            variant.label: specs_for(preset.name, preset.kind, config, variant, seeds)
+            variant.label: specs_for(
+                preset.name, preset.kind, config, variant, self.seeds_for(variant)
+            )
             for variant in self.variants()
         }
 

@@ -28,6 +28,7 @@ class CubePusherView(MujocoView):
     id = "cube-pusher"
     title = view_title("cube-pusher")
     preset = "cube-pusher-peb"
+    campaign = ("fig6-cube-pusher", ("T50",))
     compare_variants = (PEB, STANDARD)
     default_compare = True
     lane_step = (ARENA_GAP, 0.0, 0.0)

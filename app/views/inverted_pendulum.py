@@ -45,6 +45,7 @@ class InvertedPendulumView(MujocoView):
     id = "inverted-pendulum"
     title = view_title("inverted-pendulum")
     preset = "inverted-pendulum-values"
+    campaign = ("fig4-inverted-pendulum", ("preset",))
     compare_variants = (TIME_AWARE, STANDARD)
     default_compare = True
     lane_step = (RAIL_GAP, 0.0, 0.0)

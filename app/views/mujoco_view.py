@@ -280,6 +280,7 @@ class MujocoView(View):
         self.playing_note = self.gui.add_markdown("*scene:* starting")
         self.player: PolicyPlayer | None = None
         self.lanes: list[Lane] = []
+        self.playing_seeds: dict[str, int] = {}  # copy label -> the seed of the run it plays
         self._layout: tuple | None = None
         self.build_controls()
 
@@ -379,7 +380,9 @@ class MujocoView(View):
     def title_line(self, copy: PlayingCopy) -> str:
         if copy.untrained:
             return f"{copy.label}: untrained policy"
-        return f"{copy.label}: policy after {copy.policy_step:,} training steps"
+        seed = self.playing_seeds.get(copy.label)
+        of_seed = "" if seed is None else f" (seed {seed})"
+        return f"{copy.label}{of_seed}: policy after {copy.policy_step:,} training steps"
 
     def _offer_snapshots(self) -> None:
         if self.player is None:
@@ -388,10 +391,12 @@ class MujocoView(View):
             runs = self.snapshots(label)
             if runs:
                 run = runs[0]
+                self.playing_seeds[label] = run.spec.seed
                 self.player.set_policy(
                     label, run.arrays, run.snapshot_step, key=(run.run_id, run.snapshot_step)
                 )
             else:
+                self.playing_seeds.pop(label, None)
                 self.player.set_policy(label, None)
 
     def redraw(self) -> None:

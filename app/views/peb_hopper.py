@@ -68,9 +68,10 @@ class PEBHopperView(PEBLocomotionView):
     id = "peb-hopper"
     title = view_title("peb-hopper")
     preset = "hopper-peb"
+    campaign = ("fig6-hopper", ("T200", "T300"))
     summary = (
         "Hopper-v5 trained on 200-step episodes, played here without a time limit (up to "
         "10^6 steps). PEB bootstraps at the 200-step timeouts and learns a gait that lasts "
-        "far beyond them (the shipped one: about 2000 steps; the paper's: 10^6); the "
-        "standard agent treats them as the end of the world and falls soon after 200."
+        "far beyond them (the paper's: 10^6 steps); the standard agent treats them as the "
+        "end of the world and falls soon after 200."
     )

@@ -54,11 +54,13 @@ class PhotoFinishView(MujocoView):
     sync_restarts = True
     restart_delay = 1.0
     keep_seconds = REPLAY_SECONDS
+    campaign = ("fig5-photo-finish", ("gamma1", "gamma0.99"))
     summary = (
         "Hopper-v5 with T=300. The time-aware hopper (TA) knows how long it has left and "
         "ends with a dive forward for distance, a photo finish (the paper's, in the last "
-        "moments; the shipped one, some 45 steps early); the standard one cannot know when "
-        "the end comes. Bars: time left; ghosts: where the last episodes finished."
+        "moments; at γ=0.99 ours dive some 30 steps early, and the objective hardly minds); "
+        "the standard one cannot know when the end comes. Bars: time left; ghosts: where the "
+        "last episodes finished."
     )
 
     def build_controls(self) -> None:

@@ -11,6 +11,7 @@ class WalkerView(PEBLocomotionView):
     id = "walker"
     title = view_title("walker")
     preset = "walker-peb"
+    campaign = ("fig6-walker", ("T300",))
     summary = (
         "Walker2d-v5 trained on 300-step episodes, played here without a time limit (up to "
         "10^6 steps). PEB bootstraps at the timeouts and keeps walking; the standard agent "

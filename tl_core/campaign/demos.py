@@ -45,8 +45,8 @@ class Demo:
     def describe(self) -> str:
         return (
             f"seed {self.seed}, the typical one of {self.seeds}: its {self.measure} "
-            f"({self.value:g}) is the nearest to the seeds' median ({self.median:g}); "
-            f"{_ordinal(self.rank)} highest"
+            f"({self.value:g}) is the nearest to the seeds' median ({self.median:g}); rank "
+            f"{self.rank} of {self.seeds} from the highest"
         )
 
 
@@ -87,32 +87,87 @@ def pick(results: CampaignResults, experiment: str, variant: str, agent: str) ->
     )
 
 
+@dataclass(frozen=True)
+class DemoVariant:
+    """The campaign variant a view plays: its settings, and the demo seed of each agent."""
+
+    experiment: str
+    variant: str
+    overrides: tuple[str, ...]
+    demos: dict[str, Demo]  # agent -> its demo
+
+    def seeds_for(self, agent: str, count: int) -> list[int]:
+        """`count` seeds of the variant for one agent, its demo seed first."""
+        from tl_core.campaign.experiments import BY_NAME
+
+        first = self.demos[agent].seed
+        rest = [seed for seed in BY_NAME[self.experiment].seeds if seed != first]
+        return [first, *rest][:count]
+
+
+def demo_variant(
+    experiment: str, variants: Sequence[str], results: CampaignResults | None = None
+) -> DemoVariant | None:
+    """The first of `variants` that is written with policies for every agent, or None."""
+    from tl_core.campaign.experiments import BY_NAME
+    from tl_core.campaign.results import committed
+
+    results = committed() if results is None else results
+    chosen = BY_NAME[experiment]
+    by_name = {variant.name: variant for variant in chosen.variants}
+    for name in variants:
+        variant = by_name[name]
+        demos = {}
+        for agent in chosen.agents_of(variant):
+            demo = pick(results, experiment, name, agent)
+            if demo is None:
+                break
+            demos[agent] = demo
+        else:
+            return DemoVariant(experiment, name, variant.overrides, demos)
+    return None
+
+
+def import_variant(store, experiment: str, variant: str, results: CampaignResults) -> list[str]:
+    """Every shipped policy of a variant as a finished run of `store` (see `import_demos`)."""
+    runs = [
+        run
+        for run in results.runs.values()
+        if (run.experiment, run.variant) == (experiment, variant) and "policy" in run.entry
+    ]
+    return [key for run in runs if (key := _import_run(store, run)) is not None]
+
+
 def import_demos(store, demos: Sequence[Demo], results: CampaignResults) -> list[str]:
     """Each demo's policy as a finished run of `store` with its campaign key (its curve and
     metrics with it); skips what the store already has. Returns the keys imported."""
+    runs = [results.get(demo.run_key) for demo in demos]
+    return [key for run in runs if run is not None and (key := _import_run(store, run))]
+
+
+def _import_run(store, run: CampaignRun) -> str | None:
+    """One campaign run as a finished run of `store`, unless it has it or the policy was made
+    by other code (its key is then not the one views ask for)."""
     from tl_core.checkpoints import load_checkpoint
     from tl_core.runs.spec import RunSpec
 
-    imported = []
-    for demo in demos:
-        if store.find_reusable(demo.run_key) is not None:
-            continue
-        run = results.get(demo.run_key)
-        checkpoint = load_checkpoint(demo.policy)
-        preset = _preset_of(demo.experiment)
-        spec = RunSpec(preset, "ppo", demo.agent, demo.seed, checkpoint["config"])
-        if spec.key != demo.run_key:
-            continue  # made by other code: its key is no longer the one views ask for
-        steps = int(run.metrics["steps"])
-        with store.atomically():
-            run_id = store.create_run(spec, "campaign", spec.config.get("steps"))
-            for point in run.curve:
-                store.add_curve_point(run_id, point["step"], point)
-            store.add_snapshot(run_id, steps, checkpoint["policy"].arrays())
-            store.add_checkpoint(run_id, steps, str(demo.policy), keep=1)
-            store.finish(run_id, "done", metrics=run.metrics)
-        imported.append(demo.run_key)
-    return imported
+    key = str(run.entry["run_key"])
+    if store.find_reusable(key) is not None:
+        return None
+    path = run.folder / run.entry["policy"]
+    checkpoint = load_checkpoint(path)
+    spec = RunSpec(_preset_of(run.experiment), "ppo", run.agent, run.seed, checkpoint["config"])
+    if spec.key != key:
+        return None
+    steps = int(run.metrics["steps"])
+    with store.atomically():  # a process killed here leaves no half-imported run
+        run_id = store.create_run(spec, "campaign", spec.config.get("steps"))
+        for point in run.curve:
+            store.add_curve_point(run_id, point["step"], point)
+        store.add_snapshot(run_id, steps, checkpoint["policy"].arrays())
+        store.add_checkpoint(run_id, steps, str(path), keep=1)
+        store.finish(run_id, "done", metrics=run.metrics)
+    return key
 
 
 def _preset_of(experiment: str) -> str:
@@ -121,9 +176,4 @@ def _preset_of(experiment: str) -> str:
     return BY_NAME[experiment].preset
 
 
-def _ordinal(n: int) -> str:
-    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
-    return f"{n}{suffix}"
-
-
-__all__ = ["Demo", "import_demos", "pick"]
+__all__ = ["Demo", "DemoVariant", "demo_variant", "import_demos", "import_variant", "pick"]

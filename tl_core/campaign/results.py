@@ -96,6 +96,12 @@ class CampaignResults:
         return run_key in self.runs
 
 
+@functools.cache
+def committed() -> CampaignResults:
+    """The committed results of static/campaign, read once a process."""
+    return CampaignResults()
+
+
 @functools.lru_cache(maxsize=256)
 def _load_table(path: Path) -> np.ndarray:
     table = np.load(path, allow_pickle=False)
