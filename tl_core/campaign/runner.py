@@ -128,29 +128,34 @@ def run(manager, experiments: Sequence[Experiment], out: Path, say: Say = print)
 
 def start(manager, item: VariantState, say: Say = print) -> list[str]:
     """The run of each spec: one stored or under way is reused, one an interrupted campaign
-    left failed goes on from its last checkpoint (with the others of its group), any other is
-    new."""
+    left failed goes on from its last checkpoint (with the others of its group; of several,
+    the one that got furthest), any other is new."""
     from tl_core.checkpoints import CheckpointError, load_checkpoint
     from tl_core.runs.manager import RunManagerError
 
     run_ids: dict[str, str] = {}
     groups: dict[tuple[str, int], list[str]] = {}
     for spec in item.specs:
-        last = manager.store.latest(spec.key)
-        if (
-            manager.store.find_reusable(spec.key) is None
-            and last is not None
-            and last["status"] == "failed"
-            and last["kind"] == "ppo"
-            and last["checkpoint"]
-            and last["version"] == spec.version
-        ):
+        if manager.store.find_reusable(spec.key) is not None:
+            continue
+        resumable = []
+        for run in manager.store.with_key(spec.key):
+            if not (
+                run["status"] == "failed"
+                and run["kind"] == "ppo"
+                and run["checkpoint"]
+                and run["version"] == spec.version
+            ):
+                continue
             try:
-                step = int(load_checkpoint(last["checkpoint"])["training_state"]["steps"])
+                step = int(load_checkpoint(run["checkpoint"])["training_state"]["steps"])
             except (CheckpointError, KeyError):
                 continue
-            groups.setdefault((spec.agent, step), []).append(last["id"])
-            run_ids[spec.key] = last["id"]
+            resumable.append((step, run["created"], run["id"]))
+        if resumable:  # the one that got furthest (the newest of those)
+            step, _, run_id = max(resumable)
+            groups.setdefault((spec.agent, step), []).append(run_id)
+            run_ids[spec.key] = run_id
     for (agent, step), ids in groups.items():
         for begin in range(0, len(ids), manager.group_size):
             chunk = ids[begin : begin + manager.group_size]

@@ -168,7 +168,9 @@ def why_unwritable(path: Path, error: sqlite3.Error) -> str:
 
 class RunStore:
     def __init__(self, path: str | Path | None = None, timeout: float = 30.0) -> None:
-        self.path = Path(path) if path is not None else default_store_path()
+        # absolute: checkpoint paths are stored as given, and a process started in another
+        # directory must find them to resume
+        self.path = (Path(path) if path is not None else default_store_path()).absolute()
         self._lock = threading.RLock()  # one connection, shared by the manager's threads
         self._nested = 0  # depth of transactions on the connection (callers hold the lock)
         try:
@@ -284,6 +286,11 @@ class RunStore:
             if run["status"] == "done" or owner_is_alive(run["owner"]):
                 return run
         return None
+
+    def with_key(self, key: str) -> list[dict[str, Any]]:
+        """Every run with this key, oldest first."""
+        rows = self._read("SELECT * FROM runs WHERE key = ? ORDER BY created", (key,))
+        return [_run(row) for row in rows]
 
     def latest(self, key: str) -> dict[str, Any] | None:
         """The newest run with this key, whatever its status."""
