@@ -229,3 +229,44 @@ def test_a_measured_experiment_stores_each_policys_evaluation_and_measures_what_
     # the same numbers again: the evaluation episodes' seeds are fixed
     assert [e["evaluation"] for e in json.loads(path.read_text())["runs"]] == first
     assert said[0] == "tiny-photo-finish/short: measuring (photo-finish)"
+
+
+def test_of_several_interrupted_runs_of_one_key_the_campaign_resumes_the_furthest(tmp_path):
+    """A campaign that once failed to resume (and trained its runs again from the start)
+    leaves two interrupted runs per key: the next one goes on from the one that got
+    furthest, not from the newest."""
+    others = tuple(o for o in TINY.variants[0].overrides if not o.startswith("steps="))
+    experiment = Experiment(
+        "tiny-pendulum", "Fig. 4", TINY.preset, ("standard",),
+        (Variant("longer", ("steps=8192", *others)),), "a test's budget", seeds=(0,),
+    )  # fmt: skip
+    [item] = runner.states(tmp_path / "campaign", [experiment])
+
+    def interrupt_after(step: int) -> str:
+        """A new run of the variant's one key (force: even if one is stored), interrupted
+        once it has a checkpoint at `step` or later."""
+        manager = RunManager(tmp_path / "runs.sqlite", workers=1)
+        [run_id] = [s.run_id for s in manager.submit(list(item.specs), force=True)]
+        deadline = time.monotonic() + 120
+        while manager.get(run_id)["step"] < step or not manager.get(run_id)["checkpoint"]:
+            assert time.monotonic() < deadline, "no progress"
+            time.sleep(0.05)
+        manager.close()
+        return run_id
+
+    furthest = interrupt_after(2048)
+    newest = interrupt_after(512)  # started again from scratch, interrupted sooner
+    assert furthest != newest
+    said: list[str] = []
+    with RunManager(tmp_path / "runs.sqlite", workers=1) as manager:
+        assert runner.start(manager, item, said.append) == [furthest]
+    [line] = [line for line in said if "go on from step" in line]
+    assert int(line.rsplit(" ", 1)[1].replace(",", "")) > 512  # not the newest run's
+
+
+def test_a_store_opened_by_a_relative_path_records_absolute_checkpoint_paths(tmp_path, monkeypatch):
+    from tl_core.runs.store import RunStore
+
+    monkeypatch.chdir(tmp_path)
+    store = RunStore("runs.sqlite")
+    assert store.path.is_absolute() and store.checkpoint_dir("x").is_absolute()
