@@ -22,7 +22,7 @@ from typing import Any
 
 import tl_core
 from tl_core.paths import data_folder
-from tl_core.runs.spec import ALGORITHM_VERSIONS, RunSpec, specs_for
+from tl_core.runs.spec import ALGORITHM_VERSIONS, RunSpec, key_config, specs_for
 from tl_core.time_limits import Switches
 
 STATIC_DIR = data_folder("tl_core", "static")  # the checkout's static/, or the installed copy
@@ -457,7 +457,7 @@ def import_into(
         if spec.key != entry["run_key"] or store.find_reusable(spec.key) is not None:
             continue
         checkpoint = load_checkpoint(directory / entry["path"])
-        if checkpoint["config"] != spec.config:
+        if key_config(checkpoint["config"]) != key_config(spec.config):
             continue
         curve = json.loads((directory / entry["curve"]).read_text())
         with store.atomically():  # a process killed here leaves no half-imported run

@@ -62,7 +62,7 @@ def train_ppo_group(
     next_point = (ppo.steps // experiment.eval_every + 1) * experiment.eval_every
     try:
         while ppo.steps < experiment.steps and active:
-            stats = ppo.train_iteration()
+            stats = ppo.train_iteration(experiment.steps)
             if on_update is not None:
                 on_update(ppo)
             if members_to_stop is not None:

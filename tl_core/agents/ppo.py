@@ -211,16 +211,16 @@ class PPO:
         old_log_probs = per_member(rollout.log_probs).float()
         advantages_t = per_member(advantages.reshape(steps, g, n)).float()
         returns_t = per_member(returns.reshape(steps, g, n)).float()
+        tensors = [observations, actions, old_log_probs, advantages_t, returns_t]
+        if config.clip_value_loss:
+            tensors.append(per_member(rollout.values.reshape(steps, g, n)).float())
 
         totals = torch.zeros(4, g)
         size = config.minibatch_size
         members = torch.arange(g)[:, None]
         for epoch in range(config.epochs):
             order = torch.from_numpy(np.stack([rng.permutation(batch) for rng in self.rngs]))
-            shuffled = [
-                t[members, order]
-                for t in (observations, actions, old_log_probs, advantages_t, returns_t)
-            ]
+            shuffled = [t[members, order] for t in tensors]
             last_epoch = epoch == config.epochs - 1
             for start in range(0, batch, size):
                 minibatch = [t[:, start : start + size] for t in shuffled]
@@ -248,12 +248,14 @@ class PPO:
         return stats
 
     def minibatch_step(
-        self, obs, actions, old_log_probs, advantages, returns, report: bool = True
+        self, obs, actions, old_log_probs, advantages, returns, old_values=None, report=True
     ) -> torch.Tensor | None:
         """One gradient step of every member on its own minibatch (tensors of shape
         (members, minibatch, ...)); with `report`, each member's (policy loss, value loss,
         entropy, clip fraction), shape (4, members)."""
-        losses, total = self.losses(obs, actions, old_log_probs, advantages, returns, report)
+        losses, total = self.losses(
+            obs, actions, old_log_probs, advantages, returns, report, old_values
+        )
         self.optimizer.zero_grad(set_to_none=False)
         total.backward()
         gradients = [p.grad for p in self._trained]
@@ -268,11 +270,15 @@ class PPO:
         self.optimizer.step()
         return losses
 
-    def losses(self, obs, actions, old_log_probs, advantages, returns, report: bool = True):
+    def losses(
+        self, obs, actions, old_log_probs, advantages, returns, report=True, old_values=None
+    ):
         """Every member's PPO loss on its minibatch, and their sum (what backward runs on):
 
         L = -mean(min(r A, clip(r, 1 - eps, 1 + eps) A)) - c_H mean(H) + c_V mean((V - R)^2),
-        with r = pi(a|s) / pi_old(a|s) and A normalised within the member's minibatch.
+        with r = pi(a|s) / pi_old(a|s) and A normalised within the member's minibatch. With
+        `clip_value_loss` (and the rollout's `old_values`), ppo2's value loss:
+        mean(max((V - R)^2, (V_old + clip(V - V_old, -eps, eps) - R)^2)).
         """
         config, model, theta = self.config, self.model, self.parameters
         advantages = (advantages - advantages.mean(1, keepdim=True)) / (
@@ -292,7 +298,15 @@ class PPO:
         ratio = torch.exp(log_prob - old_log_probs)
         clipped = torch.clamp(ratio, 1.0 - config.clip_range, 1.0 + config.clip_range)
         policy_loss = -torch.minimum(ratio * advantages, clipped * advantages).mean(1)
-        value_loss = ((value_out - returns) ** 2).mean(1)
+        if config.clip_value_loss:
+            if old_values is None:
+                raise ValueError("clip_value_loss needs the rollout's values")
+            moved = torch.clamp(value_out - old_values, -config.clip_range, config.clip_range)
+            value_loss = torch.maximum(
+                (value_out - returns) ** 2, (old_values + moved - returns) ** 2
+            ).mean(1)
+        else:
+            value_loss = ((value_out - returns) ** 2).mean(1)
         entropy_mean = entropy.mean(1)
         per_member = (
             policy_loss - config.entropy_coef * entropy_mean + config.value_coef * value_loss
@@ -311,7 +325,15 @@ class PPO:
         )
         return {int(m) for m in torch.nonzero(~finite).flatten()}
 
-    def train_iteration(self) -> list[dict[str, float]]:
+    def train_iteration(self, total_steps: int | None = None) -> list[dict[str, float]]:
+        """One rollout and update; with `anneal_learning_rate`, the rate of this update is
+        the configured one times the share of `total_steps` still to go (ppo2's schedule)."""
+        if self.config.anneal_learning_rate:
+            if total_steps is None:
+                raise ValueError("anneal_learning_rate needs the run's total steps")
+            left = max(0.0, 1.0 - self.steps / total_steps)
+            for group in self.optimizer.param_groups:
+                group["lr"] = self.config.learning_rate * left
         return self.update(self.collect_rollout())
 
     # -- saving -------------------------------------------------------------------------------

@@ -30,6 +30,10 @@ class PPOConfig(SwitchedConfig):
     max_grad_norm: float = 0.5
     hidden_sizes: tuple[int, ...] = (64, 64)
     normalize_observations: bool = True
+    # what OpenAI Baselines' ppo2 also does (the paper's PPO): the learning rate annealed
+    # linearly to 0 over the run, and the value loss clipped around the rollout's values
+    anneal_learning_rate: bool = False
+    clip_value_loss: bool = False
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     # what steps the environments (`tl_core.envs.vector`): "auto" is EnvPool where it has the
     # task, else Gymnasium; a run's stored config says which one ran

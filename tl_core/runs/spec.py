@@ -19,6 +19,21 @@ from typing import Any
 
 # ppo-2: seed groups (batched acting and updates, autograd and torch's Adam), EnvPool stepping
 ALGORITHM_VERSIONS = {"tabular": "qlearning-1", "ppo": "ppo-2"}
+# Options added after runs were stored, and the value that does what the code did before
+# them: at that value they stay out of the key, so every stored run keeps its key.
+KEY_NEUTRAL_DEFAULTS: dict[str, Any] = {
+    "anneal_learning_rate": False,
+    "clip_value_loss": False,
+}
+
+
+def key_config(config: dict[str, Any]) -> dict[str, Any]:
+    """The config as the run key sees it: without the options at their neutral default."""
+    return {
+        name: value
+        for name, value in config.items()
+        if not (name in KEY_NEUTRAL_DEFAULTS and value == KEY_NEUTRAL_DEFAULTS[name])
+    }
 
 
 @dataclass(frozen=True)
@@ -38,7 +53,7 @@ class RunSpec:
         identity = {
             "kind": self.kind,
             "version": self.version,
-            "config": self.config,
+            "config": key_config(self.config),
             "seed": self.seed,
         }
         text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=list)
