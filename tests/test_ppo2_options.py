@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 import torch
 
@@ -84,3 +85,46 @@ def test_with_both_options_the_numbers_change():
     alone = state_after(BOTH, [SEED])[0]["theta"]
     plain = state_after(BASE, [SEED])[0]["theta"]
     assert not torch.equal(alone, plain)
+
+
+def test_scaled_rewards_divide_by_the_running_std_of_the_discounted_return():
+    """ppo2's VecNormalize on rewards, replayed by hand on the rewards the envs gave."""
+    import numpy as np
+
+    config = dataclasses.replace(BASE, normalize_rewards=True, gamma=0.9)
+    ppo = PPO(config, [0])
+    raw = []
+    original = ppo.envs.step
+
+    def step(actions):
+        result = original(actions)
+        raw.append((result.rewards.copy(), result.terminated | result.truncated))
+        return result
+
+    ppo.envs.step = step
+    rollout = ppo.collect_rollout()
+    ret, values = 0.0, []
+    expected = []
+    for rewards, ended in raw:
+        ret = ret * 0.9 + rewards[0]
+        values.append(ret)
+        expected.append(np.clip(rewards[0] / np.sqrt(np.var(values) + 1e-8), -10, 10))
+        if ended[0]:
+            ret = 0.0
+    # the running variance starts from 1 with a tiny count, as the observations' does
+    assert np.allclose(rollout.rewards[:, 0, 0], expected, rtol=1e-4)
+    # the training episodes' returns are the task's, not the scaled rewards'
+    first_end = next(t for t, (_, ended) in enumerate(raw) if ended[0])
+    task_return = sum(rewards[0] for rewards, _ in raw[: first_end + 1])
+    assert ppo.finished_episodes[0][0][0] == pytest.approx(task_return)
+    ppo.close()
+
+
+def test_with_reward_scaling_a_seed_trains_the_same_alone_and_in_a_group_and_resumes():
+    config = dataclasses.replace(BASE, normalize_rewards=True)
+    alone = state_after(config, [SEED])
+    assert_same(alone, state_after(config, [SEED, 0]))
+    assert "return_statistics" in alone[0]
+    resumed = PPO(config, [SEED], [alone[0]])
+    assert np.array_equal(resumed.return_statistics.var[0], alone[0]["return_statistics"]["var"])
+    resumed.close()

@@ -3,7 +3,8 @@
 Each observation dimension is shifted and scaled by the running mean and variance of every
 observation seen in training so far (updated once per vector step, with the parallel-variance
 formula, for every member of a seed group at once), then clipped to [-10, 10], as OpenAI
-Baselines' `VecNormalize` does for the paper's MuJoCo runs. Rewards are not normalised. The
+Baselines' `VecNormalize` does for the paper's MuJoCo runs (its reward scaling is an option of
+PPO, `normalize_rewards`, which uses `GroupNormalizer` for the discounted return). The
 remaining-time feature of a time-aware agent is left as it is: it already lies in [-1, 1] and
 its distribution shifts as episodes lengthen.
 """

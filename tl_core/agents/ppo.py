@@ -39,6 +39,7 @@ from tl_core.envs.vector import GroupEnvs
 from tl_core.time_limits import gae_advantages
 
 ADAM_EPS = 1e-5  # OpenAI Baselines' PPO2 (torch's default is 1e-8)
+REWARD_CLIP, REWARD_EPSILON = 10.0, 1e-8  # Baselines' VecNormalize
 
 
 @dataclass
@@ -91,6 +92,13 @@ class PPO:
         self.normalizer = GroupNormalizer(
             members, obs_size, skip_last=config.time_aware, enabled=config.normalize_observations
         )
+        # ppo2's reward scaling: each member's running variance of its discounted return
+        self.return_statistics = (
+            GroupNormalizer(members, 1, skip_last=False, enabled=True)
+            if config.normalize_rewards
+            else None
+        )
+        self._discounted_return = np.zeros((members, n))
         self.rngs = [np.random.default_rng(seed) for seed in self.seeds]
         self.steps = 0
         self.updates = 0
@@ -141,7 +149,10 @@ class PPO:
             rewards[t] = result.rewards.reshape(g, n)
             terminated[t] = result.terminated.reshape(g, n)
             truncated[t] = result.truncated.reshape(g, n)
-            self._track_episodes(rewards[t], terminated[t] | truncated[t])
+            ended = terminated[t] | truncated[t]
+            self._track_episodes(rewards[t], ended)  # the task's own rewards
+            if self.return_statistics is not None:
+                rewards[t] = self._scaled_rewards(rewards[t], ended)
             if config.peb:
                 for row, final in result.final_observations.items():
                     m, env = divmod(row, n)
@@ -160,6 +171,16 @@ class PPO:
         return Rollout(
             observations, actions, log_probs, values, rewards, terminated, truncated, next_values
         )
+
+    def _scaled_rewards(self, rewards: np.ndarray, ended: np.ndarray) -> np.ndarray:
+        """ppo2's `VecNormalize` on rewards: divided by the running std of the discounted
+        return (each member's own), clipped to [-10, 10]; the return restarts with episodes."""
+        statistics = self.return_statistics
+        self._discounted_return = self._discounted_return * self.config.gamma + rewards
+        statistics.update(self._discounted_return[..., None])
+        scale = np.sqrt(statistics.var + REWARD_EPSILON)  # (members, 1)
+        self._discounted_return[ended] = 0.0
+        return np.clip(rewards / scale, -REWARD_CLIP, REWARD_CLIP)
 
     def _member_value(self, actor: GroupActor, m: int, raw_obs: np.ndarray) -> float:
         """V of one raw observation under member m's statistics, as its own arrays compute it
@@ -358,6 +379,11 @@ class PPO:
                 **{key: layout.join(values)[m].clone() for key, values in moments.items()},
             },
             "normalizer": self.normalizer.member_state(m),
+            **(
+                {"return_statistics": self.return_statistics.member_state(m)}
+                if self.return_statistics is not None
+                else {}
+            ),
             "rng": self.rngs[m].bit_generator.state,
             "steps": self.steps,
             "updates": self.updates,
@@ -407,6 +433,10 @@ class PPO:
                 m, {k: np.asarray(v) for k, v in state["normalizer"].items()}
             )
             self.rngs[m].bit_generator.state = state["rng"]
+            if self.return_statistics is not None and "return_statistics" in state:
+                self.return_statistics.load_member(
+                    m, {k: np.asarray(v) for k, v in state["return_statistics"].items()}
+                )
         (self.steps, self.updates) = counts.pop()
 
     def close(self) -> None:

@@ -31,9 +31,11 @@ class PPOConfig(SwitchedConfig):
     hidden_sizes: tuple[int, ...] = (64, 64)
     normalize_observations: bool = True
     # what OpenAI Baselines' ppo2 also does (the paper's PPO): the learning rate annealed
-    # linearly to 0 over the run, and the value loss clipped around the rollout's values
+    # linearly to 0 over the run, the value loss clipped around the rollout's values, and
+    # rewards scaled by the running std of the discounted return (`VecNormalize`)
     anneal_learning_rate: bool = False
     clip_value_loss: bool = False
+    normalize_rewards: bool = False
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     # what steps the environments (`tl_core.envs.vector`): "auto" is EnvPool where it has the
     # task, else Gymnasium; a run's stored config says which one ran

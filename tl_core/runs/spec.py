@@ -24,6 +24,7 @@ ALGORITHM_VERSIONS = {"tabular": "qlearning-1", "ppo": "ppo-2"}
 KEY_NEUTRAL_DEFAULTS: dict[str, Any] = {
     "anneal_learning_rate": False,
     "clip_value_loss": False,
+    "normalize_rewards": False,
 }
 
 
