@@ -270,3 +270,23 @@ def test_a_store_opened_by_a_relative_path_records_absolute_checkpoint_paths(tmp
     monkeypatch.chdir(tmp_path)
     store = RunStore("runs.sqlite")
     assert store.path.is_absolute() and store.checkpoint_dir("x").is_absolute()
+
+
+def test_investigations_run_by_name_only_and_change_only_the_ppo2_options():
+    from tl_core.campaign.experiments import BY_NAME, INVESTIGATIONS
+
+    assert not {e.name for e in INVESTIGATIONS} & {e.name for e in EXPERIMENTS}
+    why, paper = BY_NAME["why-fig5-ppo2"], BY_NAME["fig5-photo-finish"]
+    [asked] = runner.variant_specs(why, why.variants[0])[:1]
+    [base] = [
+        s
+        for s in runner.variant_specs(paper, paper.variants[0])
+        if (s.agent, s.seed) == (asked.agent, asked.seed)
+    ]
+    differ = {k for k in asked.config if asked.config[k] != base.config.get(k)}
+    assert differ == {"anneal_learning_rate", "clip_value_loss", "normalize_rewards"}
+    status = tl("campaign", "status", "why-fig5-ppo2", "--json")
+    assert status.returncode == 0, status.stderr
+    assert [v["variant"] for v in json.loads(status.stdout)["variants"]] == [
+        "why-fig5-ppo2/gamma0.99-ppo2"
+    ]

@@ -173,4 +173,31 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     *TABULAR,
 )
 
-BY_NAME = {experiment.name: experiment for experiment in EXPERIMENTS}
+PPO2 = ("anneal_learning_rate=true", "clip_value_loss=true", "normalize_rewards=true")
+
+# Experiments that ask why a claim fails over the ten seeds: run by name
+# (`tl campaign run why-...`), not part of the paper's programme.
+INVESTIGATIONS: tuple[Experiment, ...] = (
+    Experiment(
+        "why-fig5-ppo2",
+        "Fig. 5",
+        "hopper-photo-finish",
+        ("ta", "standard"),
+        (Variant("gamma0.99-ppo2", ("gamma=0.99", "steps=2000000", *PPO2)),),
+        "as Fig. 5 at γ=0.99, with what OpenAI Baselines' ppo2 does and ours does not by "
+        "default: learning-rate annealing, value-loss clipping, reward scaling.",
+        measure="photo-finish",
+    ),
+    Experiment(
+        "why-fig6-ppo2",
+        "Fig. 6",
+        "hopper-peb",
+        ("peb", "standard"),
+        (Variant("T200-ppo2", ("time_limit=200", "steps=3000000", *PPO2)),),
+        "as Fig. 6's Hopper at T=200, with ppo2's learning-rate annealing, value-loss clipping "
+        "and reward scaling.",
+        measure="survival",
+    ),
+)
+
+BY_NAME = {experiment.name: experiment for experiment in (*EXPERIMENTS, *INVESTIGATIONS)}

@@ -305,7 +305,12 @@ def _write_atomically(path: Path, text: str) -> None:
     os.replace(temporary, path)
 
 
-def estimate(items: Sequence[VariantState], out: Path, workers: int) -> dict[str, Any]:
+def estimate(
+    items: Sequence[VariantState],
+    out: Path,
+    workers: int,
+    measured_from: Sequence[VariantState] = (),
+) -> dict[str, Any]:
     """Steps left (in Hopper steps, Ant and Humanoid weighted) and hours at the rate the
     campaign has measured so far (or `DEFAULT_WORKER_RATE` per worker)."""
     left = sum(
@@ -313,7 +318,7 @@ def estimate(items: Sequence[VariantState], out: Path, workers: int) -> dict[str
         for item in items
         if item.state in ("missing", "stale")
     )
-    rate = measured_rate(items, out) or DEFAULT_WORKER_RATE
+    rate = measured_rate([*items, *measured_from], out) or DEFAULT_WORKER_RATE
     per_second = rate * max(1, workers)
     return {
         "steps_left": int(left),

@@ -40,7 +40,8 @@ def cmd_campaign(args: argparse.Namespace, emit) -> int:
     unknown = [name for name in args.names if name not in BY_NAME]
     if unknown:
         raise UsageError(f"unknown experiment {unknown[0]!r}; known: {', '.join(BY_NAME)}")
-    chosen = [e for e in EXPERIMENTS if not args.names or e.name in args.names]
+    # all: the paper's programme; by name, investigations too
+    chosen = [BY_NAME[name] for name in dict.fromkeys(args.names)] if args.names else EXPERIMENTS
     out = Path(args.out) if args.out else STATIC_DIR / "campaign"
     if args.action == "list":
         rows = [
@@ -89,11 +90,14 @@ def cmd_campaign(args: argparse.Namespace, emit) -> int:
 
 
 def _status(args, emit, runner, chosen, out: Path, cores: int) -> int:
+    from tl_core.campaign.experiments import EXPERIMENTS
+
     workers = cores if args.workers is None else args.workers
     if workers < 1:
         raise UsageError(f"--workers must be at least 1, got {workers}")
     items = runner.states(out, chosen)
-    estimate = runner.estimate(items, out, workers)
+    everything = runner.states(out, EXPERIMENTS)  # the rate measured over all that is written
+    estimate = runner.estimate(items, out, workers, everything)
     rows = [
         {"variant": _name(s), "figure": s.experiment.figure, "state": s.state, "steps": s.steps}
         for s in items
