@@ -85,13 +85,14 @@ class QueueOfCars:
             ClaimResult(
                 "Fig. 2",
                 "standard PPO learns various suboptimal strategies depending on the seed",
-                "per seed, the exact return of TA-PPO minus standard PPO's; holds when over "
-                "0 by 2 s.e.; beside it, the distinct greedy overtaking patterns over seeds",
+                "per seed, the exact return of TA-PPO minus standard PPO's, over 0 by 2 s.e. "
+                "(suboptimal), and at least two distinct greedy overtaking patterns over the "
+                "seeds (various); fails when either is false beyond doubt",
                 f"standard PPO {np.mean(returns['standard']):.4f}; "
                 f"{spread['distinct_greedy_patterns']} distinct patterns over "
                 f"{spread['seeds']} seeds, P(dangerous) varying by "
                 f"{spread['mean_std_p_dangerous']:.2f} (std over seeds, mean over cells)",
-                ta_better.verdict,
+                _suboptimal_and_various(ta_better.verdict, spread["distinct_greedy_patterns"]),
                 seeds,
                 {"TA-PPO return": returns["ta"], "PPO return": returns["standard"]},
                 ta_better.difference,
@@ -106,6 +107,13 @@ class QueueOfCars:
             claims,
             [fig],
         )
+
+
+def _suboptimal_and_various(suboptimal: str, patterns: int) -> str:
+    """Both parts of the claim: standard PPO below TA-PPO, and not one strategy for all."""
+    if patterns < 2 or suboptimal == "fails":
+        return "fails"
+    return suboptimal
 
 
 def _p_dangerous_heatmap(p: np.ndarray, limit: int, showscale: bool) -> go.Heatmap:
