@@ -92,7 +92,9 @@ class QueueOfCars:
                 f"{spread['distinct_greedy_patterns']} distinct patterns over "
                 f"{spread['seeds']} seeds, P(dangerous) varying by "
                 f"{spread['mean_std_p_dangerous']:.2f} (std over seeds, mean over cells)",
-                _suboptimal_and_various(ta_better.verdict, spread["distinct_greedy_patterns"]),
+                _suboptimal_and_various(
+                    ta_better.verdict, spread["distinct_greedy_patterns"], spread["seeds"]
+                ),
                 seeds,
                 {"TA-PPO return": returns["ta"], "PPO return": returns["standard"]},
                 ta_better.difference,
@@ -109,11 +111,12 @@ class QueueOfCars:
         )
 
 
-def _suboptimal_and_various(suboptimal: str, patterns: int) -> str:
-    """Both parts of the claim: standard PPO below TA-PPO, and not one strategy for all."""
-    if patterns < 2 or suboptimal == "fails":
+def _suboptimal_and_various(suboptimal: str, patterns: int, seeds: int) -> str:
+    """Both parts of the claim: standard PPO below TA-PPO, and not one strategy for all (one
+    seed cannot tell)."""
+    if suboptimal == "fails" or (seeds >= 2 and patterns < 2):
         return "fails"
-    return suboptimal
+    return "inconclusive" if seeds < 2 else suboptimal
 
 
 def _p_dangerous_heatmap(p: np.ndarray, limit: int, showscale: bool) -> go.Heatmap:
