@@ -166,4 +166,6 @@ def test_verify_remeasures_the_campaigns_evaluations_and_names_one_that_drifted(
             "episode 1 final x",
         )
     ]
-    assert len(checks) == 2 * 2 * verify.QUICK_EPISODES  # end step and final x, 2 episodes
+    # per run: its final return, and each of the first episodes' end step and final x
+    assert len(checks) == 2 * (1 + 2 * verify.QUICK_EPISODES)
+    assert {c["metric"] for c in checks if c["ok"]} >= {"final return", "episode 1 end step"}

@@ -18,6 +18,7 @@ from tl_core.campaign.results import CAMPAIGN_DIR
 TOLERANCE = 0.02  # relative, on the scale max(|expected|, 1)
 QUICK_EPISODES = 2
 QUICK_CAP = 2000
+QUICK_FINAL_STEPS = 3000  # quick: a run's final evaluation is re-measured up to this many steps
 
 
 def verify(
@@ -37,7 +38,7 @@ def verify(
             continue
         for entry in result["runs"]:
             stored = entry.get("evaluation")
-            if stored is None or "policy" not in entry:
+            if "policy" not in entry:
                 continue
             name = f"{label}:{entry['agent']}-seed{entry['seed']}"
             try:
@@ -45,9 +46,35 @@ def verify(
             except CheckpointError as error:
                 results.append(_result(name, "policy", None, None, str(error)))
                 continue
-            for metric, expected, measured in _remeasure(stored, checkpoint, quick):
+            checks = [*_final_evaluation(entry, checkpoint, quick)]
+            if stored is not None:
+                checks += _remeasure(stored, checkpoint, quick)
+            for metric, expected, measured in checks:
                 results.append(_result(name, metric, expected, measured))
     return results
+
+
+def _final_evaluation(entry: dict[str, Any], checkpoint: dict[str, Any], quick: bool):
+    """The run's final evaluation (its metrics' return: `train_ppo`'s protocol, seeded by the
+    run's seed), measured again; quick, only where it is short."""
+    from tl_core.evaluation import evaluate
+
+    config, metrics = checkpoint["config"], entry["metrics"]
+    limit = int(config.get("eval_time_limit") or config["time_limit"])
+    episodes = int(config["eval_episodes"])
+    if "return" not in metrics or (quick and limit * episodes > QUICK_FINAL_STEPS):
+        return
+    again = evaluate(
+        checkpoint["policy"],
+        config["env_id"],
+        limit,
+        bool(config["time_aware"]),
+        episodes,
+        int(entry["seed"]),
+        float(config["gamma"]),
+        config.get("env_kwargs") or None,
+    )
+    yield "final return", float(metrics["return"]), again["return"]
 
 
 def _remeasure(stored: dict[str, Any], checkpoint: dict[str, Any], quick: bool):
