@@ -50,3 +50,23 @@ def test_the_shipped_time_aware_hopper_would_gain_more_undiscounted_than_discoun
     for gain in gains:
         assert gain["end_step"] < 300
         assert 0 < gain["gain"] < gain["undiscounted_gain"]
+
+
+def test_a_hopper_that_falls_on_its_last_step_has_dived_at_the_limit():
+    """Fig. 5 at γ=1: a TA hopper falls at step T itself (terminated, 300 steps); only the
+    episodes that fall earlier have a dive to move."""
+    import json
+
+    result = json.loads((STATIC_DIR / "campaign/fig5-photo-finish/gamma1.json").read_text())
+    entry = next(
+        run
+        for run in result["runs"]
+        if run["agent"] == "ta"
+        and any(e["end_step"] == 300 and e["ended"] == "terminated"
+                for e in run["evaluation"]["episodes"])
+    )  # fmt: skip
+    checkpoint = load_checkpoint(STATIC_DIR / "campaign" / entry["policy"])
+    gains = dive_gains(checkpoint["policy"], checkpoint["config"], 10, 12345)
+    falls = [e for e in entry["evaluation"]["episodes"] if e["end_step"] < 300]
+    assert len(gains) == len([e for e in falls if e["ended"] == "terminated"])
+    assert all(gain["end_step"] < 300 for gain in gains)

@@ -65,7 +65,8 @@ def dive_gains(
     try:
         for index in range(episodes):
             rewards, terminated = episode_rewards(policy, env, seed + EVAL_SEED_OFFSET + index)
-            if not terminated or len(rewards) <= STEADY_FROM + DIVE_STEPS:
+            early = terminated and STEADY_FROM + DIVE_STEPS < len(rewards) < limit
+            if not early:  # it reached the limit (falling on its last step, or not at all)
                 continue
             moved = dive_at_the_limit(rewards, limit)
             gains.append(
