@@ -13,9 +13,9 @@ from tl_core.runs.store import RunStore
 def test_the_demo_is_the_seed_nearest_the_median_of_the_claims_measure():
     results = CampaignResults()
     demo = pick(results, "fig5-photo-finish", "gamma0.99", "ta")
-    assert demo is not None and demo.measure == "median end step" and demo.seeds == 10
+    assert demo is not None and demo.measure == "mean final x (m)" and demo.seeds == 10
     values = {
-        run.seed: run.evaluation["median_end_step"]
+        run.seed: run.evaluation["mean_final_x"]
         for run in results.runs.values()
         if (run.experiment, run.variant, run.agent) == ("fig5-photo-finish", "gamma0.99", "ta")
     }

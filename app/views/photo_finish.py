@@ -58,9 +58,9 @@ class PhotoFinishView(MujocoView):
     summary = (
         "Hopper-v5 with T=300. The time-aware hopper (TA) knows how long it has left and "
         "ends with a dive forward for distance, a photo finish (the paper's, in the last "
-        "moments; at γ=0.99 ours dive some 30 steps early, and the objective hardly minds); "
-        "the standard one cannot know when the end comes. Bars: time left; ghosts: where the "
-        "last episodes finished."
+        "moments; ours too at γ=1, while at γ=0.99 they dive some 30 steps early, which the "
+        "discounted objective hardly minds); the standard one cannot know when the end comes. "
+        "Bars: time left; ghosts: where the last episodes finished."
     )
 
     def build_controls(self) -> None:

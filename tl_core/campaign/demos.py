@@ -21,7 +21,8 @@ from tl_core.campaign.results import CampaignResults, CampaignRun
 Measure = Callable[[CampaignRun], float]
 
 RANKED_BY: dict[str, tuple[str, Measure]] = {
-    "photo-finish": ("median end step", lambda run: run.evaluation["median_end_step"]),
+    # the distance, not the end step: many seeds end at T, and ties say nothing
+    "photo-finish": ("mean final x (m)", lambda run: run.evaluation["mean_final_x"]),
     "survival": ("median survival", lambda run: run.evaluation["median_survival"]),
     "targets": ("targets reached", lambda run: run.evaluation["mean_targets"]),
 }
@@ -45,7 +46,7 @@ class Demo:
     def describe(self) -> str:
         return (
             f"seed {self.seed}, the typical one of {self.seeds}: its {self.measure} "
-            f"({self.value:g}) is the nearest to the seeds' median ({self.median:g}); rank "
+            f"({self.value:.4g}) is the nearest to the seeds' median ({self.median:.4g}); rank "
             f"{self.rank} of {self.seeds} from the highest"
         )
 
