@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from app.binding import BoundRun, RunBinding
 from app.throttle import Throttle
 from app.ticker import Ticker
-from tl_core.campaign.demos import demo_variant
+from tl_core.campaign.demos import DemoVariant, demo_variant
 from tl_core.presets import PresetError, get_preset, resolve
 from tl_core.runs import specs_for
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
@@ -46,6 +46,8 @@ class View:
     # the campaign experiment whose agents the view plays, and its variants by preference:
     # the first one committed sets the view's starting settings and its seeds
     campaign: ClassVar[tuple[str, tuple[str, ...]] | None] = None
+    demo: DemoVariant | None = None  # the committed campaign variant it plays, if any
+    demo_note: Any = None  # the panel's line on which seeds it plays
 
     def __init__(self, session: ViewHost) -> None:
         self.session = session
