@@ -26,7 +26,8 @@ def reproduce(
     train: bool = False,
 ) -> tuple[Path, list[FigureResult]]:
     """Without `quick` or `train`, the PPO figures come from the campaign's committed results
-    alone (`static/campaign/`) and only the tabular runs, seconds each, are trained; `train`
+    (`static/campaign/`) and the store's finished runs, and only tabular runs (seconds each,
+    where not committed) are trained; `train`
     trains the missing PPO runs too (the paper's settings: a cluster's work), `quick` trains
     short versions of everything."""
     from tl_core.campaign.results import CampaignResults
@@ -42,7 +43,8 @@ def reproduce(
         spec.key: spec
         for specs in needs.values()
         for spec in specs
-        if not ctx.has(spec) and (ctx.train_ppo or spec.kind != "ppo")
+        if not ctx.has(spec)
+        and (ctx.train_ppo or spec.kind != "ppo" or _finished(manager.store, spec.key))
     }
     submissions = manager.submit(list(unique.values()))
     ctx.run_ids = {key: s.run_id for key, s in zip(unique, submissions, strict=True)}
@@ -89,6 +91,12 @@ def reproduce(
         "code": code_version(),
     }
     return write_report(results, out, settings), results
+
+
+def _finished(store, key: str) -> bool:
+    """Whether the store has this run done (reused, not trained)."""
+    run = store.find_reusable(key)
+    return run is not None and run["status"] == "done"
 
 
 def _missing(needed: list, available: list) -> list[str]:
