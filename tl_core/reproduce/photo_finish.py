@@ -100,8 +100,9 @@ def _dive_note(ctx: Context, specs: list[RunSpec], gamma: float) -> str:
         f"{np.median([g['end_step'] for g in gains]):.0f}). Diving at T instead (the same last "
         f"{dive_timing.DIVE_STEPS} steps moved to the limit, the hopping before them kept up "
         f"at its mean reward) would add a median {discounted:.1%} to the return at "
-        f"γ={gamma:g}, and {undiscounted:.1%} undiscounted: how strongly each objective asks "
-        "for the photo finish."
+        f"γ={gamma:g}"
+        + (f", and {undiscounted:.1%} undiscounted" if gamma < 1 else "")
+        + ": how strongly the objective asks for the photo finish."
     )
 
 
