@@ -44,20 +44,26 @@ class Comparison:
         return dataclasses.asdict(self)
 
 
+def verdict_of_margin(margin: float, se: float, seeds: int) -> str:
+    """The one rule: "holds" when the claim's margin is more than `SIGNIFICANCE` standard
+    errors above 0, "fails" when that far below, "inconclusive" otherwise and with fewer than
+    `FEWEST_SEEDS` seeds."""
+    if seeds < FEWEST_SEEDS:
+        return "inconclusive"
+    if margin > SIGNIFICANCE * se:
+        return "holds"
+    if margin < -SIGNIFICANCE * se:
+        return "fails"
+    return "inconclusive"
+
+
 def compare(a: Sequence[float], b: Sequence[float]) -> Comparison:
     """The verdict on "A is higher than B" from one number per seed of each agent."""
     mean_a, se_a = mean_and_stderr(a)
     mean_b, se_b = mean_and_stderr(b)
     difference = mean_a - mean_b
     se = math.hypot(se_a, se_b)
-    if min(len(a), len(b)) < FEWEST_SEEDS:
-        verdict = "inconclusive"
-    elif difference > SIGNIFICANCE * se:
-        verdict = "holds"
-    elif difference < -SIGNIFICANCE * se:
-        verdict = "fails"
-    else:
-        verdict = "inconclusive"
+    verdict = verdict_of_margin(difference, se, min(len(a), len(b)))
     return Comparison(mean_a, se_a, mean_b, se_b, difference, se, verdict)
 
 
@@ -77,15 +83,7 @@ def beyond(values: Sequence[float], bound: float, above: bool) -> Bound:
     other, "inconclusive" otherwise (and with fewer than two seeds)."""
     mean, se = mean_and_stderr(values)
     margin = (mean - bound) if above else (bound - mean)
-    if len(values) < FEWEST_SEEDS:
-        verdict = "inconclusive"
-    elif margin > SIGNIFICANCE * se:
-        verdict = "holds"
-    elif margin < -SIGNIFICANCE * se:
-        verdict = "fails"
-    else:
-        verdict = "inconclusive"
-    return Bound(mean, se, bound, verdict)
+    return Bound(mean, se, bound, verdict_of_margin(margin, se, len(values)))
 
 
 def equivalent(a: Sequence[float], b: Sequence[float], tolerance: float) -> Comparison:
@@ -94,12 +92,5 @@ def equivalent(a: Sequence[float], b: Sequence[float], tolerance: float) -> Comp
     "fails" when it is outside by as much, "inconclusive" otherwise."""
     found = compare(a, b)
     inside = tolerance - abs(found.difference)
-    if min(len(a), len(b)) < FEWEST_SEEDS:
-        verdict = "inconclusive"
-    elif inside > SIGNIFICANCE * found.se:
-        verdict = "holds"
-    elif inside < -SIGNIFICANCE * found.se:
-        verdict = "fails"
-    else:
-        verdict = "inconclusive"
+    verdict = verdict_of_margin(inside, found.se, min(len(a), len(b)))
     return dataclasses.replace(found, verdict=verdict)
