@@ -89,6 +89,7 @@ class PPO:
         self.optimizer = torch.optim.Adam(
             self._trained, lr=config.learning_rate, eps=ADAM_EPS, fused=True
         )
+        self._adam: tuple[torch.Tensor, list[torch.Tensor], list[torch.Tensor]] | None = None
         self.normalizer = GroupNormalizer(
             members, obs_size, skip_last=config.time_aware, enabled=config.normalize_observations
         )
@@ -277,19 +278,58 @@ class PPO:
         losses, total = self.losses(
             obs, actions, old_log_probs, advantages, returns, report, old_values
         )
-        self.optimizer.zero_grad(set_to_none=False)
+        for parameter in self._trained:
+            parameter.grad = None
         total.backward()
         gradients = [p.grad for p in self._trained]
         # gradient-norm clipping per member: one norm over all of a member's parameters
         # (summed tensor by tensor: a sum over a stacked (tensors, G) matrix would reduce
         # along different axes, in a different order, when G = 1)
-        squares = [g.square().sum(1) for g in gradients]
+        squares = [s.sum(1) for s in torch._foreach_mul(gradients, gradients)]
         norms = functools.reduce(torch.add, squares).sqrt()
         limit = self.config.max_grad_norm
         scale = torch.where(norms > limit, limit / (norms + 1e-6), torch.ones_like(norms))
         torch._foreach_mul_(gradients, [scale[:, None]] * len(gradients))
-        self.optimizer.step()
+        self._adam_step(gradients)
         return losses
+
+    def _adam_step(self, gradients: list[torch.Tensor]) -> None:
+        """`self.optimizer.step()` as its fused kernel alone (`torch._fused_adam_`, the very
+        call `torch.optim.Adam(fused=True)` makes), without the optimiser's per-call Python
+        work, about a tenth of an update at G = 10. The members share one step count, so one
+        tensor holds it for every parameter."""
+        if self._adam is None:
+            if not self.optimizer.state:
+                self.optimizer.step()  # torch lays out Adam's state on its first step
+                self._adam = self._shared_adam_state()
+                return
+            self._adam = self._shared_adam_state()
+        step, exp_avgs, exp_avg_sqs = self._adam
+        group = self.optimizer.param_groups[0]
+        beta1, beta2 = group["betas"]
+        step.add_(1.0)
+        torch._fused_adam_(
+            self._trained,
+            gradients,
+            exp_avgs,
+            exp_avg_sqs,
+            [],
+            [step] * len(self._trained),
+            amsgrad=False,
+            lr=group["lr"],
+            beta1=beta1,
+            beta2=beta2,
+            weight_decay=group["weight_decay"],
+            eps=group["eps"],
+            maximize=False,
+        )
+
+    def _shared_adam_state(self) -> tuple[torch.Tensor, list[torch.Tensor], list[torch.Tensor]]:
+        states = [self.optimizer.state[p] for p in self._trained]
+        step = torch.tensor(float(states[0]["step"]))
+        for state in states:
+            state["step"] = step
+        return step, [s["exp_avg"] for s in states], [s["exp_avg_sq"] for s in states]
 
     def losses(
         self, obs, actions, old_log_probs, advantages, returns, report=True, old_values=None

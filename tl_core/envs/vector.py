@@ -124,6 +124,7 @@ class GroupEnvs:
                 max_episode_steps=min(time_limit + 1, 2**31 - 1),
             )
             self._envs: list[gym.Env] = []
+            self._envpool_calls = _EnvPoolCalls(self._pool, self.size)
         else:
             self._envs = [make_env(env_id, time_limit, False, env_kwargs) for _ in range(self.size)]
         box = isinstance(self.single_action_space, gym.spaces.Box)
@@ -153,10 +154,8 @@ class GroupEnvs:
         if self._low is not None:
             actions = np.clip(actions, self._low, self._high)
         if self.backend == "envpool":
-            observations, rewards, terminated, _, info = self._pool.step(
-                np.asarray(actions, dtype=np.float64)
-            )
-            order = _row_order(info, self.size)
+            observations, rewards, terminated, env_ids = self._envpool_calls.step(actions)
+            order = _row_order({"env_id": env_ids}, self.size)
             if order is not None:
                 observations, rewards, terminated = (
                     np.asarray(x)[order] for x in (observations, rewards, terminated)
@@ -200,6 +199,31 @@ class GroupEnvs:
             self._pool.close()
         for env in self._envs:
             env.close()
+
+
+class _EnvPoolCalls:
+    """`step` as EnvPool's own `send` and `recv` compute it, on its C++ calls directly: its
+    Python layer rebuilds its configuration dictionary and the batch's structure on every
+    call, about a third of a seed group's per-step Python work."""
+
+    def __init__(self, pool: Any, size: int) -> None:
+        self._pool = pool
+        ids = np.arange(size, dtype=np.int32)
+        self._ids = {"env_id": ids, "players.env_id": pool._infer_players_env_id({"env_id": ids})}
+        self._action_keys = list(pool._action_keys)  # the order its C++ side takes them in
+        keys = list(pool._state_keys)
+        self._obs, self._reward, self._done, self._trunc, self._env_id = (
+            keys.index(key) for key in ("obs", "reward", "done", "trunc", "info:env_id")
+        )
+
+    def step(self, actions: np.ndarray):
+        """Observations, rewards, terminations (done and not EnvPool's truncation, as its
+        Gymnasium layer has it) and env ids of every environment after `actions`."""
+        values = {**self._ids, "action": np.array(actions, dtype=np.float64, order="C")}
+        self._pool._send([values[key] for key in self._action_keys])
+        state = self._pool._recv()
+        terminated = state[self._done] & ~state[self._trunc]
+        return state[self._obs], state[self._reward], terminated, state[self._env_id]
 
 
 def _row_order(info: dict, count: int, rows: np.ndarray | None = None) -> np.ndarray | None:
