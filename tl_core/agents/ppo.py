@@ -152,6 +152,8 @@ class PPO:
             truncated[t] = result.truncated.reshape(g, n)
             ended = terminated[t] | truncated[t]
             self._track_episodes(rewards[t], ended)  # the task's own rewards
+            if config.termination_bonus:
+                rewards[t] += config.termination_bonus * terminated[t]
             if self.return_statistics is not None:
                 rewards[t] = self._scaled_rewards(rewards[t], ended)
             if config.peb:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -36,6 +37,10 @@ class PPOConfig(SwitchedConfig):
     anneal_learning_rate: bool = False
     clip_value_loss: bool = False
     normalize_rewards: bool = False
+    # added to the reward of a step that ends its episode by a termination: Gym's v1 MuJoCo
+    # tasks (the paper's) paid the alive bonus on the falling step too, v5 pays it only
+    # while healthy, so 1.0 restores v1's Hopper and Walker2d rewards in training
+    termination_bonus: float = 0.0
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     # what steps the environments (`tl_core.envs.vector`): "auto" is EnvPool where it has the
     # task, else Gymnasium; a run's stored config says which one ran
@@ -79,6 +84,11 @@ class PPOConfig(SwitchedConfig):
             (self.entropy_coef >= 0, f"entropy_coef must be >= 0, got {self.entropy_coef}"),
             (self.value_coef > 0, f"value_coef must be > 0, got {self.value_coef}"),
             (self.max_grad_norm > 0, f"max_grad_norm must be > 0, got {self.max_grad_norm}"),
+            (
+                math.isfinite(self.termination_bonus) and abs(self.termination_bonus) <= 1e6,
+                f"termination_bonus must be a finite number within ±1e6, got "
+                f"{self.termination_bonus}",
+            ),
             (
                 len(self.hidden_sizes) >= 1 and min(self.hidden_sizes) >= 1,
                 f"hidden_sizes must be positive, got {self.hidden_sizes}",

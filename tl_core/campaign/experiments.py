@@ -174,19 +174,44 @@ EXPERIMENTS: tuple[Experiment, ...] = (
 )
 
 PPO2 = ("anneal_learning_rate=true", "clip_value_loss=true", "normalize_rewards=true")
+FIVE_SEEDS = PAPER_SEEDS[:5]
+FIG5_AT_099 = ("gamma=0.99", "steps=2000000")
+
+
+def _why_fig5(name: str, what: str, *overrides: str) -> Experiment:
+    """Fig. 5 at γ=0.99, where the TA hopper dives before T, with one thing changed: the TA
+    agent alone (it is the one that fails), five seeds."""
+    return Experiment(
+        f"why-fig5-{name}",
+        "Fig. 5",
+        "hopper-photo-finish",
+        ("ta",),
+        (Variant(f"gamma0.99-{name}", (*FIG5_AT_099, *overrides)),),
+        f"as Fig. 5 at γ=0.99 (2M steps), {what}; the TA agent, seeds 0..4000.",
+        FIVE_SEEDS,
+        measure="photo-finish",
+    )
+
 
 # Experiments that ask why a claim fails over the ten seeds: run by name
 # (`tl campaign run why-...`), not part of the paper's programme.
 INVESTIGATIONS: tuple[Experiment, ...] = (
-    Experiment(
-        "why-fig5-ppo2",
-        "Fig. 5",
-        "hopper-photo-finish",
-        ("ta", "standard"),
-        (Variant("gamma0.99-ppo2", ("gamma=0.99", "steps=2000000", *PPO2)),),
-        "as Fig. 5 at γ=0.99, with what OpenAI Baselines' ppo2 does and ours does not by "
-        "default: learning-rate annealing, value-loss clipping, reward scaling.",
-        measure="photo-finish",
+    _why_fig5(
+        "ppo2",
+        "with what OpenAI Baselines' ppo2 does and ours does not by default: learning-rate "
+        "annealing, value-loss clipping, reward scaling",
+        *PPO2,
+    ),
+    _why_fig5(
+        "v1-alive-bonus",
+        "with Gym v1's reward: the alive bonus paid on the falling step too",
+        "termination_bonus=1",
+    ),
+    _why_fig5("budget", "for twice the budget, 4M steps", "steps=4000000"),
+    _why_fig5(
+        "lambda0.99",
+        "with GAE's λ at 0.99 instead of 0.95: advantages that reach further ahead",
+        "gae_lambda=0.99",
     ),
     Experiment(
         "why-fig6-ppo2",

@@ -25,6 +25,7 @@ KEY_NEUTRAL_DEFAULTS: dict[str, Any] = {
     "anneal_learning_rate": False,
     "clip_value_loss": False,
     "normalize_rewards": False,
+    "termination_bonus": 0.0,
 }
 
 
