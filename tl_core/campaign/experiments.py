@@ -175,10 +175,9 @@ EXPERIMENTS: tuple[Experiment, ...] = (
 
 PPO2 = ("anneal_learning_rate=true", "clip_value_loss=true", "normalize_rewards=true")
 FIVE_SEEDS = PAPER_SEEDS[:5]
-FIG5_AT_099 = ("gamma=0.99", "steps=2000000")
 
 
-def _why_fig5(name: str, what: str, *overrides: str) -> Experiment:
+def _why_fig5(name: str, what: str, *overrides: str, steps: int = 2_000_000) -> Experiment:
     """Fig. 5 at γ=0.99, where the TA hopper dives before T, with one thing changed: the TA
     agent alone (it is the one that fails), five seeds."""
     return Experiment(
@@ -186,8 +185,8 @@ def _why_fig5(name: str, what: str, *overrides: str) -> Experiment:
         "Fig. 5",
         "hopper-photo-finish",
         ("ta",),
-        (Variant(f"gamma0.99-{name}", (*FIG5_AT_099, *overrides)),),
-        f"as Fig. 5 at γ=0.99 (2M steps), {what}; the TA agent, seeds 0..4000.",
+        (Variant(f"gamma0.99-{name}", ("gamma=0.99", f"steps={steps}", *overrides)),),
+        f"as Fig. 5 at γ=0.99 {what}; the TA agent, seeds 0..4000, {steps // 10**6}M steps.",
         FIVE_SEEDS,
         measure="photo-finish",
     )
@@ -207,7 +206,7 @@ INVESTIGATIONS: tuple[Experiment, ...] = (
         "with Gym v1's reward: the alive bonus paid on the falling step too",
         "termination_bonus=1",
     ),
-    _why_fig5("budget", "for twice the budget, 4M steps", "steps=4000000"),
+    _why_fig5("budget", "for twice its budget", steps=4_000_000),
     _why_fig5(
         "lambda0.99",
         "with GAE's λ at 0.99 instead of 0.95: advantages that reach further ahead",

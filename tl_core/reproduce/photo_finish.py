@@ -63,6 +63,8 @@ class PhotoFinish:
             _draw(fig, records, limit, 2 * index + 1, index == 0)
             claims += _claims(records, gamma, limit)
             notes.append(_dive_note(ctx, [s for s in group if s.agent == "ta"], gamma))
+        if not ctx.quick:
+            notes += investigation_notes(ctx)
         fig.update_layout(height=420, title=f"Hopper, T={limit}: how the evaluation episodes end")
         seeds = sorted({s.seed for s in specs})
         steps = sorted({int(s.config["steps"]) for s in specs})
@@ -77,6 +79,40 @@ class PhotoFinish:
             [fig],
             notes,
         )
+
+
+def investigation_notes(ctx: Context) -> list[str]:
+    """What each committed investigation of the failing γ=0.99 claim found
+    (`tl_core.campaign.experiments.INVESTIGATIONS`): the TA seeds' photo finishes and end
+    steps with one thing changed, beside the same seeds of Fig. 5's own runs."""
+    from tl_core.campaign.experiments import INVESTIGATIONS
+
+    baseline = {
+        s.seed: s for s in ctx.campaign_specs("fig5-photo-finish", "gamma0.99") if s.agent == "ta"
+    }
+    notes = []
+    for experiment in (e for e in INVESTIGATIONS if e.name.startswith("why-fig5-")):
+        specs = ctx.campaign_specs(experiment.name)
+        records = [ctx.evaluation(s) for s in specs]
+        label = f"Why γ=0.99 fails, {experiment.name}: {experiment.budget}"
+        if not specs or any(r is None for r in records):
+            notes.append(f"{label} Not run yet: `tl campaign run {experiment.name}`.")
+            continue
+        before = [ctx.evaluation(baseline[s.seed]) for s in specs if s.seed in baseline]
+        notes.append(
+            f"{label} {_finishes(records)}; Fig. 5's own runs, same seeds: "
+            f"{_finishes(before) if before and None not in before else 'not at hand'}."
+        )
+    return notes
+
+
+def _finishes(records: list[dict[str, Any]]) -> str:
+    ends = [r["median_end_step"] for r in records]
+    return (
+        f"photo finishes {sum(bool(r['photo_finish']) for r in records)} of {len(records)} "
+        f"seeds, median end step {np.median(ends):.0f}, final x "
+        f"{np.mean([r['mean_final_x'] for r in records]):.2f} m"
+    )
 
 
 def _dive_note(ctx: Context, specs: list[RunSpec], gamma: float) -> str:
