@@ -4,9 +4,12 @@ change of the runs makes it stale, and its command's answers to bad input."""
 from __future__ import annotations
 
 import json
+import sqlite3
 import subprocess
 import sys
 import time
+
+import pytest
 
 from tl_core.campaign import runner
 from tl_core.campaign.experiments import EXPERIMENTS, Experiment, Variant
@@ -264,6 +267,43 @@ def test_of_several_interrupted_runs_of_one_key_the_campaign_resumes_the_furthes
     assert int(line.rsplit(" ", 1)[1].replace(",", "")) > 512  # not the newest run's
 
 
+def test_members_interrupted_one_checkpoint_apart_go_on_as_one_group(tmp_path):
+    """A campaign killed while a group's members were writing their checkpoints leaves them
+    one update apart: they go on together from the latest step both kept, not as two groups
+    for the rest of their training."""
+    others = tuple(o for o in TINY.variants[0].overrides if not o.startswith("steps="))
+    experiment = Experiment(
+        "tiny-pendulum", "Fig. 4", TINY.preset, ("standard",),
+        (Variant("longer", ("steps=8192", *others)),), "a test's budget", seeds=(0, 1000),
+    )  # fmt: skip
+    [item] = runner.states(tmp_path / "campaign", [experiment])
+    first = RunManager(tmp_path / "runs.sqlite", workers=1)
+    ids = runner.start(first, item)
+    deadline = time.monotonic() + 120
+    while not all(len(first.store.checkpoints(r)) == 2 for r in ids):
+        assert time.monotonic() < deadline, "no second checkpoints"
+        time.sleep(0.05)
+    first.close()
+    from tl_core.runs.store import RunStore
+
+    store = RunStore(tmp_path / "runs.sqlite")
+    kept = {r: store.checkpoints(r) for r in ids}
+    store.close()
+    behind, ahead = ids
+    assert set(kept[behind]) == set(kept[ahead])  # a group checkpoints together
+    older, newest = sorted(kept[behind])
+    with sqlite3.connect(tmp_path / "runs.sqlite") as db:  # as if killed before it wrote it
+        db.execute("DELETE FROM checkpoints WHERE run_id=? AND step=?", (behind, newest))
+        db.execute("UPDATE runs SET checkpoint=? WHERE id=?", (kept[behind][older], behind))
+    said: list[str] = []
+    with RunManager(tmp_path / "runs.sqlite", workers=1) as manager:
+        [path] = runner.run(manager, [experiment], tmp_path / "campaign", said.append)
+    resumed = [line for line in said if "go on from step" in line]
+    assert resumed == [f"tiny-pendulum/longer: 2 standard runs go on from step {older:,}"]
+    for entry in json.loads(path.read_text())["runs"]:
+        assert entry["curve"]["step"] == list(range(512, 8193, 512))
+
+
 def test_a_store_opened_by_a_relative_path_records_absolute_checkpoint_paths(tmp_path, monkeypatch):
     from tl_core.runs.store import RunStore
 
@@ -272,19 +312,34 @@ def test_a_store_opened_by_a_relative_path_records_absolute_checkpoint_paths(tmp
     assert store.path.is_absolute() and store.checkpoint_dir("x").is_absolute()
 
 
-def test_investigations_run_by_name_only_and_change_only_the_ppo2_options():
+@pytest.mark.parametrize(
+    ("name", "changed"),
+    [
+        ("why-fig5-ppo2", {"anneal_learning_rate", "clip_value_loss", "normalize_rewards"}),
+        ("why-fig5-v1-alive-bonus", {"termination_bonus"}),
+        ("why-fig5-budget", {"steps"}),
+        ("why-fig5-lambda0.99", {"gae_lambda"}),
+    ],
+)
+def test_each_fig5_investigation_changes_one_thing_of_its_time_aware_runs(name, changed):
     from tl_core.campaign.experiments import BY_NAME, INVESTIGATIONS
 
     assert not {e.name for e in INVESTIGATIONS} & {e.name for e in EXPERIMENTS}
-    why, paper = BY_NAME["why-fig5-ppo2"], BY_NAME["fig5-photo-finish"]
-    [asked] = runner.variant_specs(why, why.variants[0])[:1]
-    [base] = [
-        s
+    why, paper = BY_NAME[name], BY_NAME["fig5-photo-finish"]
+    [variant] = why.variants
+    base = {
+        (s.agent, s.seed): s
         for s in runner.variant_specs(paper, paper.variants[0])
-        if (s.agent, s.seed) == (asked.agent, asked.seed)
-    ]
-    differ = {k for k in asked.config if asked.config[k] != base.config.get(k)}
-    assert differ == {"anneal_learning_rate", "clip_value_loss", "normalize_rewards"}
+        if s.config["gamma"] == 0.99
+    }
+    asked = runner.variant_specs(why, variant)
+    assert [(s.agent, s.seed) for s in asked] == [("ta", seed) for seed in PAPER_SEEDS[:5]]
+    for spec in asked:
+        before = base[spec.agent, spec.seed].config
+        assert {k for k in spec.config if spec.config[k] != before.get(k)} == changed
+
+
+def test_investigations_run_by_name_only():
     status = tl("campaign", "status", "why-fig5-ppo2", "--json")
     assert status.returncode == 0, status.stderr
     assert [v["variant"] for v in json.loads(status.stdout)["variants"]] == [

@@ -134,7 +134,7 @@ def start(manager, item: VariantState, say: Say = print) -> list[str]:
     from tl_core.runs.manager import RunManagerError
 
     run_ids: dict[str, str] = {}
-    groups: dict[tuple[str, int], list[str]] = {}
+    latest: dict[str, dict[str, int]] = {}  # agent -> run id -> the step it got furthest to
     for spec in item.specs:
         if manager.store.find_reusable(spec.key) is not None:
             continue
@@ -154,13 +154,13 @@ def start(manager, item: VariantState, say: Say = print) -> list[str]:
             resumable.append((step, run["created"], run["id"]))
         if resumable:  # the one that got furthest (the newest of those)
             step, _, run_id = max(resumable)
-            groups.setdefault((spec.agent, step), []).append(run_id)
+            latest.setdefault(spec.agent, {})[run_id] = step
             run_ids[spec.key] = run_id
-    for (agent, step), ids in groups.items():
+    for agent, ids, step, common in _resume_groups(manager.store, latest):
         for begin in range(0, len(ids), manager.group_size):
             chunk = ids[begin : begin + manager.group_size]
             try:
-                manager.resume_group(chunk)
+                manager.resume_group(chunk, step if common else None)
                 say(f"{_label(item)}: {len(chunk)} {agent} runs go on from step {step:,}")
             except (RunManagerError, CheckpointError) as error:
                 say(f"{_label(item)}: cannot resume {len(chunk)} {agent} runs ({error})")
@@ -170,6 +170,22 @@ def start(manager, item: VariantState, say: Say = print) -> list[str]:
     for spec, submission in zip(fresh, manager.submit(fresh), strict=True):
         run_ids[spec.key] = submission.run_id
     return [run_ids[spec.key] for spec in item.specs]
+
+
+def _resume_groups(store, latest: dict[str, dict[str, int]]):
+    """(agent, run ids, step, whether from a kept checkpoint other than the latest) for each
+    group to resume. An agent's runs go on as one group from the latest step they all kept a
+    checkpoint of: a campaign killed while a group's members were writing their checkpoints
+    leaves them one update apart, and resuming each from its own latest would split the
+    group for the rest of its training. Runs with no step in common go on by latest step."""
+    for agent, runs in latest.items():
+        steps = set(runs.values())
+        common = set.intersection(*(set(store.checkpoints(run_id)) for run_id in runs))
+        if len(steps) > 1 and common:
+            yield agent, list(runs), max(common), True
+            continue
+        for step in sorted(steps):
+            yield agent, [run_id for run_id, s in runs.items() if s == step], step, False
 
 
 def _label(item: VariantState) -> str:

@@ -165,15 +165,23 @@ class RunManager:
         """Go on with a failed PPO run from its last checkpoint."""
         return self.resume_group([run_id])[0]
 
-    def resume_group(self, run_ids: Sequence[str]) -> list[Submission]:
+    def resume_group(self, run_ids: Sequence[str], step: int | None = None) -> list[Submission]:
         """Go on with failed PPO runs of one config from their last checkpoints, as one seed
         group: their checkpoints must be of the same step (a group trained together, and
-        interrupted together, checkpoints together). The environments start new episodes."""
+        interrupted together, checkpoints together). The environments start new episodes.
+        With `step`, each goes on from its kept checkpoint of that step instead (a group
+        interrupted while its members' newest checkpoints were being written)."""
         from tl_core.checkpoints import load_checkpoint
 
         runs = [self._resumable(run_id) for run_id in run_ids]
         if not runs:
             return []
+        if step is not None:
+            for run in runs:
+                kept = self.store.checkpoints(run["id"])
+                if step not in kept:
+                    raise RunManagerError(f"run {run['id']} has no checkpoint of step {step}")
+                run["checkpoint"] = kept[step]
         states = {run["id"]: load_checkpoint(run["checkpoint"])["training_state"] for run in runs}
         steps = {int(state["steps"]) for state in states.values()}
         if len({json.dumps(run["config"], sort_keys=True) for run in runs}) > 1 or len(steps) > 1:

@@ -470,6 +470,13 @@ class RunStore:
             if path_text != str(path):
                 self._remove_own_file(path_text)
 
+    def checkpoints(self, run_id: str) -> dict[int, str]:
+        """The run's kept checkpoints (`add_checkpoint` keeps the last two): step -> path."""
+        rows = self._read(
+            "SELECT step, path FROM checkpoints WHERE run_id=? ORDER BY step", (run_id,)
+        )
+        return {int(step): str(path) for step, path in rows}
+
     def checkpoint_dir(self, run_id: str) -> Path:
         return self.path.parent / f"{self.path.stem}-checkpoints" / run_id
 
