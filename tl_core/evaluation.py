@@ -14,7 +14,7 @@ nearly the environment's own rate.
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -33,15 +33,22 @@ def action_rng(seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(ACTION_STREAM,)))
 
 
-def run_episode(
-    policy: NumpyActorCritic, env, gamma: float, seed: int, sampled: bool = False
+def play_episode(
+    act: Callable[[np.ndarray], np.ndarray],
+    env,
+    gamma: float,
+    seed: int,
+    keep_rewards: bool = False,
 ) -> dict[str, Any]:
+    """One episode from `env.reset(seed=seed)` until it terminates or its time limit cuts it:
+    the return, the discounted return, the length, whether it terminated, and with
+    `keep_rewards` every reward in order."""
     obs, _ = env.reset(seed=seed)
     total = discounted = 0.0
     discount = 1.0
     length = 0
     terminated = truncated = False
-    act = functools.partial(policy.sample, rng=action_rng(seed)) if sampled else policy.act
+    rewards: list[float] = []
     step = env.step
     while not (terminated or truncated):
         obs, reward, terminated, truncated, _ = step(act(obs))
@@ -49,12 +56,26 @@ def run_episode(
         discounted += discount * reward
         discount *= gamma
         length += 1
+        if keep_rewards:
+            rewards.append(float(reward))
     episode = {
         "return": float(total),
         "discounted_return": float(discounted),
         "length": length,
         "terminated": bool(terminated),
     }
+    if keep_rewards:
+        episode["rewards"] = rewards
+    return episode
+
+
+def run_episode(
+    policy: NumpyActorCritic, env, gamma: float, seed: int, sampled: bool = False
+) -> dict[str, Any]:
+    """An evaluation episode (`play_episode` with the policy's evaluation or sampled actions),
+    with the cube pusher's targets and a MuJoCo task's final pose."""
+    act = functools.partial(policy.sample, rng=action_rng(seed)) if sampled else policy.act
+    episode = play_episode(act, env, gamma, seed)
     if hasattr(env.unwrapped, "targets_reached"):
         episode["targets"] = int(env.unwrapped.targets_reached)
     data = getattr(env.unwrapped, "data", None)

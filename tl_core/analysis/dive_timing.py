@@ -43,12 +43,10 @@ def dive_at_the_limit(rewards: Sequence[float] | np.ndarray, time_limit: int) ->
 
 def episode_rewards(policy: Any, env: Any, seed: int) -> tuple[np.ndarray, bool]:
     """One episode's rewards under the policy's mean action, and whether it terminated."""
-    obs, _ = env.reset(seed=seed)
-    rewards, terminated, truncated = [], False, False
-    while not (terminated or truncated):
-        obs, reward, terminated, truncated, _ = env.step(policy.act(obs))
-        rewards.append(float(reward))
-    return np.array(rewards), bool(terminated)
+    from tl_core.evaluation import play_episode
+
+    episode = play_episode(policy.act, env, 1.0, seed, keep_rewards=True)
+    return np.array(episode["rewards"]), episode["terminated"]
 
 
 def dive_gains(

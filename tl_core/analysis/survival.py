@@ -23,7 +23,7 @@ from tl_core.agents.normalization import CLIP, EPSILON
 from tl_core.agents.policy import NumpyActorCritic
 from tl_core.analysis.verdicts import Comparison, compare
 from tl_core.envs.factory import make_env
-from tl_core.evaluation import EVAL_SEED_OFFSET
+from tl_core.evaluation import EVAL_SEED_OFFSET, play_episode
 
 DEFAULT_CAP = 10**6
 DEFAULT_EPISODES = 5
@@ -74,23 +74,12 @@ def survive(
 ) -> dict[str, Any]:
     """One episode in `env` (whose time limit is the cap): steps until termination or the cap,
     and the returns."""
-    obs, _ = env.reset(seed=seed)
-    step = env.step
-    total = discounted = 0.0
-    discount = 1.0
-    steps = 0
-    terminated = truncated = False
-    while not (terminated or truncated):
-        obs, reward, terminated, truncated, _ = step(act(obs))
-        total += reward
-        discounted += discount * reward
-        discount *= gamma
-        steps += 1
+    episode = play_episode(act, env, gamma, seed)
     return {
-        "survival": steps,
-        "terminated": bool(terminated),
-        "discounted_return": float(discounted),
-        "return": float(total),
+        "survival": episode["length"],
+        "terminated": episode["terminated"],
+        "discounted_return": episode["discounted_return"],
+        "return": episode["return"],
     }
 
 
