@@ -133,3 +133,29 @@ def test_last_moment_time_unaware_optimum():
         assert optimum.p_jump == 0.0 and optimum.value == 0.0
     # With T=1 there is no trap left: jump.
     assert exact.last_moment_time_unaware_optimum(LAST_MOMENT, 1, 1.0).p_jump == 1.0
+
+
+def test_the_time_unaware_return_at_three_steps_is_the_lessons_polynomial():
+    # a jump at the first step (chance p) returns -1, at the second ((1 - p) p) 0, at the
+    # last ((1 - p)^2 p) +1: J(p) = -p + (1 - p)^2 p = -2 p^2 + p^3
+    p = np.linspace(0.0, 1.0, 11)
+    returns = exact.last_moment_time_unaware_return(LAST_MOMENT, 3, 1.0, p)
+    np.testing.assert_allclose(returns, -2 * p**2 + p**3, atol=1e-12)
+    assert np.all(returns[1:] < 0)  # no way of randomising pays
+
+
+def test_the_papers_two_thirds_recursion_approximates_the_fixed_point_and_heads_the_same_way():
+    from tl_core.analysis.two_goal import cells_heading_for_the_far_goal
+
+    behaviour = exact.uniform_policy(TWO_GOAL)
+    exact_q = exact.time_unaware_fixed_point(TWO_GOAL, behaviour, 3, 0.99)
+    papers = exact.time_unaware_fixed_point(TWO_GOAL, behaviour, 3, 0.99, continuation=2 / 3)
+    v = papers.max(-1).reshape(5, 5)
+    # v(s) = 2/3 (-1 + gamma max v(s')) + 1/3 (-1) away from the goals, 49 and 19 beside them
+    assert v[0, 3] == pytest.approx(49.0) and v[3, 0] == pytest.approx(19.0)
+    neighbours = max(v[1, 2], v[3, 2], v[2, 1], v[2, 3])
+    assert v[2, 2] == pytest.approx(2 / 3 * (-1 + 0.99 * neighbours) + 1 / 3 * -1)
+    assert v[2, 2] == pytest.approx(12.0, abs=0.05)  # the exact fixed point: 12.4
+    assert exact_q.max(-1)[12] == pytest.approx(12.38, abs=0.01)
+    far = cells_heading_for_the_far_goal(exact_q)
+    assert len(far) == 4 and cells_heading_for_the_far_goal(papers) == far

@@ -3,7 +3,9 @@
 A lesson writes `{{claim:NAME}}` where a number goes; the lesson player fills in
 `value(NAME)`, and `tests/test_lessons.py` checks every claim against the paper's number
 (`Claim.paper`) and every lesson against the registry. One function per claim, each citing
-the section of the paper it is from. All of them are exact (dynamic programming) and fast.
+the section of the paper it is from. Claims of the paper's set-ups are exact (dynamic
+programming) or read from the environments and presets; the last section reads what the
+campaign's committed agents do (`static/campaign`, over the paper's seeds). All are fast.
 """
 
 from __future__ import annotations
@@ -70,6 +72,15 @@ def last_moment_p_jump_t3() -> float:
     return exact.last_moment_time_unaware_optimum(_model("tl/LastMoment-v0"), 3, 1.0).p_jump
 
 
+@claim(
+    "the best return of a deterministic time-unaware policy at T=2 (always or never jump): "
+    "what a greedy value-based learner can reach"
+)
+def last_moment_best_deterministic_return_t2() -> float:
+    model = _model("tl/LastMoment-v0")
+    return float(exact.last_moment_time_unaware_return(model, 2, 1.0, np.array([0.0, 1.0])).max())
+
+
 @claim("a time-aware agent's return at T=3 (stay, stay, jump)", paper=1.0)
 def last_moment_time_aware_return_t3() -> float:
     model = _model("tl/LastMoment-v0")
@@ -110,10 +121,67 @@ def two_goal_centre_leaked_value() -> float:
     return float(_two_goal_fixed_point()[12])
 
 
+@claim(
+    "the centre cell by the paper's recursion, v = 2/3 (-1 + gamma max v') + 1/3 (-1) in every "
+    "cell (section 2.2)",
+    fmt="{:.1f}",
+)
+def two_goal_centre_papers_recursion() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    q = exact.time_unaware_fixed_point(
+        model, exact.uniform_policy(model), 3, 0.99, continuation=2 / 3
+    )
+    return float(q.max(-1)[12])
+
+
 @claim("time-limited value of the centre cell with 3 steps left (stay put)", paper=0.0)
 def two_goal_centre_time_aware_value() -> float:
     model = _model("tl/TwoGoalGridworld-v0")
     return float(exact.backward_induction(model, 3, 0.99)[3, 12].max())
+
+
+@claim("time-unlimited value of the centre cell (what PEB learns, section 3.1)", fmt="{:.1f}")
+def two_goal_centre_time_unlimited_value() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    return float(exact.value_iteration(model, 0.99).max(-1)[12])
+
+
+def _far_goal_cells() -> list[int]:
+    from tl_core.analysis.two_goal import cells_heading_for_the_far_goal
+
+    model = _model("tl/TwoGoalGridworld-v0")
+    fixed_point = exact.time_unaware_fixed_point(model, exact.uniform_policy(model), 3, 0.99)
+    return cells_heading_for_the_far_goal(fixed_point)
+
+
+@claim(
+    "cells from which the standard agent's fixed point heads for +50 although +20 is nearer "
+    "(section 2.2 says it always goes for the closest goal)",
+    fmt="{:.0f}",
+)
+def two_goal_cells_heading_for_the_far_goal() -> float:
+    return float(len(_far_goal_cells()))
+
+
+def _far_cells_moves(high: bool) -> float:
+    from tl_core.analysis.two_goal import goals_by_reward, step_distances
+
+    model = _model("tl/TwoGoalGridworld-v0")
+    goal = goals_by_reward(model)[0 if high else 1]
+    moves = {float(step_distances(model)[cell, goal]) for cell in _far_goal_cells()}
+    if len(moves) != 1:
+        raise ValueError(f"the far-goal cells lie at several distances from the goal: {moves}")
+    return moves.pop()
+
+
+@claim("moves from each of those cells to the +20 goal", fmt="{:.0f}")
+def two_goal_far_cells_moves_to_20() -> float:
+    return _far_cells_moves(high=False)
+
+
+@claim("moves from each of those cells to the +50 goal", fmt="{:.0f}")
+def two_goal_far_cells_moves_to_50() -> float:
+    return _far_cells_moves(high=True)
 
 
 @claim("time-unlimited value of the bottom-left cell beside the 20 goal (PEB)", fmt="{:.1f}")
@@ -208,7 +276,7 @@ def two_goal_time_limit() -> float:
     return float(_preset("two-goal-gridworld").time_limit)
 
 
-@claim("Two-Goal Gridworld: cells per side", paper=5.0, fmt="{:.0f}")
+@claim("Two-Goal Gridworld: cells per side (ours, read off Fig. 1a)", fmt="{:.0f}")
 def two_goal_side() -> float:
     return float(_model("tl/TwoGoalGridworld-v0").grid_shape[0])
 
@@ -235,6 +303,12 @@ def last_moment_jump_reward() -> float:
 @claim("Last Moment: reward of each step in the trap (section 2.1)", paper=-1.0, fmt="{:.0f}")
 def last_moment_trap_reward() -> float:
     return float(_model("tl/LastMoment-v0").rewards[1, 0, 1])
+
+
+@claim("Last Moment: the return of a jump with two steps left (+1, then one step in the trap)")
+def last_moment_return_of_a_jump_two_steps_before_the_end() -> float:
+    model = _model("tl/LastMoment-v0")
+    return float(exact.backward_induction(model, 1, 1.0)[1, 1].max() + last_moment_jump_reward())
 
 
 @claim("Queue of Cars: P(advance) of the safe action (section 2.3)", paper=0.5)
@@ -339,15 +413,89 @@ def queue_start_slot() -> float:
     return float(_model("tl/QueueOfCars-v0").start.argmax())
 
 
-@claim("the remaining-time feature at reset (section 1: from 1 ...)", paper=1.0, fmt="{:+.0f}")
+@claim(
+    "the remaining-time feature at reset (ours: the paper gives the agent the remaining time "
+    "T - t, section 2; its scaling to [-1, 1], from +1, is our choice)",
+    fmt="{:+.0f}",
+)
 def remaining_time_feature_at_reset() -> float:
     from tl_core.time_limits import remaining_time_feature
 
     return float(remaining_time_feature(0, 15))
 
 
-@claim("the remaining-time feature at the limit (... to -1)", paper=-1.0, fmt="{:.0f}")
+@claim("the remaining-time feature at the limit (ours: ... to -1)", fmt="{:.0f}")
 def remaining_time_feature_at_limit() -> float:
     from tl_core.time_limits import remaining_time_feature
 
     return float(remaining_time_feature(15, 15))
+
+
+@claim("InvertedPendulum: its reward per step while balanced (Fig. 4)", paper=1.0, fmt="{:.0f}")
+def pendulum_reward_per_step() -> float:
+    return pendulum_value_of_ten_steps() / 10
+
+
+@claim("Cube pusher: the reward of reaching a target (section 3.3)", paper=1.0, fmt="{:.0f}")
+def cube_pusher_reward_per_target() -> float:
+    from tl_core.envs.infinite_cube_pusher import TARGET_REWARD
+
+    return TARGET_REWARD
+
+
+# -- what the campaign's committed agents do (static/campaign, the paper's seeds) -----------------
+
+
+@functools.cache
+def _campaign():
+    from tl_core.campaign.results import CampaignResults
+
+    return CampaignResults()
+
+
+def _photo_finish_records(variant: str, agent: str) -> list[dict]:
+    runs = [
+        run
+        for run in _campaign().runs.values()
+        if (run.experiment, run.variant, run.agent) == ("fig5-photo-finish", variant, agent)
+    ]
+    if not runs or any(run.evaluation is None for run in runs):
+        raise LookupError(f"fig5-photo-finish/{variant} is not measured in static/campaign")
+    return [run.evaluation for run in runs]
+
+
+def _photo_finishes(variant: str, agent: str) -> float:
+    return float(sum(bool(r["photo_finish"]) for r in _photo_finish_records(variant, agent)))
+
+
+@claim("Fig. 5 campaign: seeds per agent and discount", fmt="{:.0f}")
+def photo_finish_seed_count() -> float:
+    return float(len(_photo_finish_records("gamma1", "ta")))
+
+
+@claim("Fig. 5 campaign, γ=1: time-aware seeds that do a photo finish", fmt="{:.0f}")
+def photo_finish_ta_seeds_gamma1() -> float:
+    return _photo_finishes("gamma1", "ta")
+
+
+@claim("Fig. 5 campaign, γ=1: standard seeds that do a photo finish", fmt="{:.0f}")
+def photo_finish_standard_seeds_gamma1() -> float:
+    return _photo_finishes("gamma1", "standard")
+
+
+@claim("Fig. 5 campaign, γ=0.99: time-aware seeds that do a photo finish", fmt="{:.0f}")
+def photo_finish_ta_seeds_gamma099() -> float:
+    return _photo_finishes("gamma0.99", "ta")
+
+
+@claim(
+    "Fig. 5 campaign, γ=1: the median end step of the time-aware demo seed (the view's)",
+    fmt="{:.0f}",
+)
+def photo_finish_typical_ta_end_step() -> float:
+    from tl_core.campaign.demos import pick
+
+    demo = pick(_campaign(), "fig5-photo-finish", "gamma1", "ta")
+    if demo is None:
+        raise LookupError("fig5-photo-finish/gamma1 ships no policies in static/campaign")
+    return float(_campaign().runs[demo.run_key].evaluation["median_end_step"])

@@ -124,17 +124,24 @@ def time_unaware_fixed_point(
     gamma: float,
     tol: float = 1e-12,
     max_iterations: int = 1_000_000,
+    continuation: float | np.ndarray | None = None,
 ) -> np.ndarray:
     """Q(s, a) = r + gamma * P(not the last step | s) * E[max_a2 Q(s2, a2)] (section 2.2).
 
     The fixed point of Q-learning without the remaining time that does not bootstrap at
     timeouts: its targets mix "bootstrap" (the episode goes on) and "stop" (timeout) in the
-    proportions the behaviour policy visits each state at each remaining time. The paper's
-    v(s) = 2/3 (-1 + gamma max v(s')) + 1/3 (-1) is this equation for the Two-Goal Gridworld.
+    proportions the behaviour policy visits each state at each remaining time
+    (`perceived_continuation`). `continuation` replaces those chances by given ones: the
+    paper's v(s) = 2/3 (-1 + gamma max v(s')) + 1/3 (-1) for the Two-Goal Gridworld is this
+    equation with 2/3 in every cell, an approximation, as the chance varies from cell to cell
+    (the centre is worth 12.0 by it and 12.4 at the exact fixed point).
     """
-    going_on = (
-        _continuation(model) * perceived_continuation(model, behaviour, time_limit)[:, None, None]
+    chance = (
+        perceived_continuation(model, behaviour, time_limit)
+        if continuation is None
+        else np.broadcast_to(np.asarray(continuation, dtype=float), (model.n_states,))
     )
+    going_on = _continuation(model) * chance[:, None, None]
     reward = model.expected_rewards
     q = np.zeros((model.n_states, model.n_actions))
     for _ in range(max_iterations):
@@ -155,6 +162,23 @@ class StochasticOptimum:
     value: float
 
 
+def last_moment_time_unaware_return(
+    model: TabularModel, time_limit: int, gamma: float, p_jump: float | np.ndarray
+) -> np.ndarray:
+    """J(p): the expected return of jumping from A with probability p at every step, the
+    only policies an agent that cannot see the time has (section 2.1); at T=3, gamma=1,
+    J(p) = -2 p^2 + p^3."""
+    from tl_core.envs.last_moment import JUMP, STATE_A
+
+    p = np.asarray(p_jump, dtype=float)
+    policy = np.zeros((*p.shape, model.n_states, model.n_actions))
+    policy[..., :, 0] = 1.0
+    policy[..., STATE_A, JUMP] = p
+    policy[..., STATE_A, 1 - JUMP] = 1 - p
+    values = evaluate_policy(model, policy, time_limit, gamma, time_aware=False)
+    return start_value(model, values[..., -1, :])
+
+
 def last_moment_time_unaware_optimum(
     model: TabularModel, time_limit: int, gamma: float, resolution: int = 20_001
 ) -> StochasticOptimum:
@@ -164,15 +188,8 @@ def last_moment_time_unaware_optimum(
     refines around the best one; at T=2, gamma=1 the optimum is 0.5 (value 0.25) and for T>2
     it is never to jump.
     """
-    from tl_core.envs.last_moment import JUMP, STATE_A
-
     def values(p: np.ndarray) -> np.ndarray:
-        policy = np.zeros((*p.shape, model.n_states, model.n_actions))
-        policy[..., :, 0] = 1.0
-        policy[..., STATE_A, JUMP] = p
-        policy[..., STATE_A, 1 - JUMP] = 1 - p
-        values = evaluate_policy(model, policy, time_limit, gamma, time_aware=False)
-        return start_value(model, values[..., -1, :])
+        return last_moment_time_unaware_return(model, time_limit, gamma, p)
 
     grid = np.linspace(0.0, 1.0, resolution)
     returns = values(grid)

@@ -159,7 +159,7 @@ def cells_heading_for_the_far_goal(q: np.ndarray, max_steps: int = 20) -> list[i
     goal even if the remaining time is not sufficient" (Fig. 1b).
     """
     model = two_goal_model()
-    high_goal, low_goal = _goals_by_reward(model)
+    high_goal, low_goal = goals_by_reward(model)
     distances = step_distances(model)
     return [
         int(s)
@@ -169,7 +169,7 @@ def cells_heading_for_the_far_goal(q: np.ndarray, max_steps: int = 20) -> list[i
     ]
 
 
-def _goals_by_reward(model: TabularModel) -> tuple[int, int]:
+def goals_by_reward(model: TabularModel) -> tuple[int, int]:
     """The two goal states, the one entered with the larger reward first."""
     entering = np.where(model.transitions > 0, model.rewards, -np.inf).max((0, 1))
     goals = np.flatnonzero(model.terminal)

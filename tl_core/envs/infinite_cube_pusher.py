@@ -94,6 +94,7 @@ ARENA_HALF_SIZE = 0.6  # the walls' inner edges are at x, y = ±0.6
 CUBE_HALF_SIZE = 0.1
 BALL_RADIUS = 0.1
 TARGET_RADIUS = 0.1
+TARGET_REWARD = 1.0  # per target reached, the task's only reward
 BALL_LIMIT = ARENA_HALF_SIZE + 2 * CUBE_HALF_SIZE  # the ball's joint ranges: ±0.8
 TOUCH_DISTANCE = TARGET_RADIUS + CUBE_HALF_SIZE  # cube centre to target centre, in the plane
 MIN_TARGET_DISTANCE = 2 * (2 * CUBE_HALF_SIZE)  # a moved target is two cube widths away
@@ -265,7 +266,7 @@ class InfiniteCubePusherEnv(gym.Env[np.ndarray, np.ndarray]):
         mujoco.mj_step(self.model, self.data, nstep=self.frame_skip)
         reward = 0.0
         if self._touching():
-            reward = 1.0
+            reward = TARGET_REWARD
             self.targets_reached += 1
             self.data.mocap_pos[0, :2] = self._sample_target(self.cube_position)
         # mj_step leaves the poses (xpos, geom_xpos, ...) one physics step behind qpos; bring
