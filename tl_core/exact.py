@@ -7,12 +7,16 @@ left" (all zeros), rows 1..T are the stack of MDPs of section 2.
 - `value_iteration`: the time-unlimited optimum Q*[s, a] (what a PEB agent learns).
 - `time_unaware_fixed_point`: what a time-unaware learner converges to when it treats
   timeouts as terminal, under a given behaviour policy: the value leakage of section 2.2.
+- `time_unaware_lambda_values`: the same for a learner of lambda-returns (TD(0) to Monte
+  Carlo, GAE's value targets), with each treatment of a truncation.
 - `last_moment_time_unaware_optimum`: the best stochastic policy without the time (2.1).
 """
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -152,6 +156,65 @@ def time_unaware_fixed_point(
     raise NotConverged("the time-unaware fixed point did not converge")
 
 
+AtTruncation = Literal["stop", "bootstrap", "reset"]
+AT_TRUNCATION: tuple[AtTruncation, ...] = ("stop", "bootstrap", "reset")
+
+
+def time_unaware_lambda_values(
+    model: TabularModel,
+    behaviour: np.ndarray,
+    time_limit: int,
+    gamma: float,
+    lam: float,
+    at_truncation: AtTruncation,
+    tol: float = 1e-12,
+    max_iterations: int = 1_000_000,
+) -> np.ndarray:
+    """V(s) that a time-unaware learner of lambda-returns converges to under `behaviour`.
+
+    Its target from s with tau steps left is the lambda-return, whose expectation given V is
+        G[tau, s] = R(s) + gamma sum_s2 P(s2 | s) ((1 - lam) V(s2) + lam G[tau - 1, s2]),
+    nothing after a termination (equations 4 and 6 agree there). At the last step, tau = 1,
+    `at_truncation` says what follows the timeout:
+        "stop":      nothing, G[1, s] = R(s) (equation 4: the standard agent);
+        "bootstrap": the final state's value, R(s) + gamma sum_s2 P(s2 | s) V(s2) (equation 6);
+        "reset":     the next episode, as if it went on from a reset state s0 ~ start:
+                     R(s) + gamma sum_s0 start(s0) ((1 - lam) V(s0) + lam G[T, s0]).
+    Each state's value is its targets' mean over the visits, V(s) = sum_tau d[tau, s]
+    G[tau, s] / sum_tau d[tau, s] (`visit_distribution`). lam = 0 is TD(0) (for "stop", the
+    `time_unaware_fixed_point` of a policy), lam = 1 Monte Carlo; with "bootstrap" every lam
+    gives the time-unlimited value of the policy.
+    """
+    if at_truncation not in AT_TRUNCATION:
+        raise ValueError(f"at_truncation must be one of {', '.join(AT_TRUNCATION)}")
+    if not 0.0 <= lam <= 1.0:
+        raise ValueError(f"lam must be in [0, 1], got {lam}")
+    going_on = np.einsum("sa,sat->st", behaviour, _continuation(model))
+    reward = (behaviour * model.expected_rewards).sum(-1)
+    visits = visit_distribution(model, behaviour, time_limit)[1:]  # rows tau = 1..T
+    visited = visits.sum(0)
+    weights = visits / np.where(visited > 0, visited, 1.0)
+    v = np.zeros(model.n_states)
+    targets = np.zeros((time_limit, model.n_states))  # G[tau, s] in row tau - 1
+    for _ in range(max_iterations):
+        previous = targets
+        targets = np.empty_like(previous)
+        if at_truncation == "stop":
+            targets[0] = reward
+        elif at_truncation == "bootstrap":
+            targets[0] = reward + gamma * going_on @ v
+        else:
+            next_episode = model.start @ ((1 - lam) * v + lam * previous[-1])
+            targets[0] = reward + gamma * going_on.sum(-1) * next_episode
+        for row in range(1, time_limit):
+            targets[row] = reward + gamma * going_on @ ((1 - lam) * v + lam * targets[row - 1])
+        updated = np.where(visited > 0, (weights * targets).sum(0), 0.0)
+        if np.abs(updated - v).max() < tol and np.abs(targets - previous).max() < tol:
+            return updated
+        v = updated
+    raise NotConverged("the time-unaware lambda-return fixed point did not converge")
+
+
 def uniform_policy(model: TabularModel) -> np.ndarray:
     return np.full((model.n_states, model.n_actions), 1.0 / model.n_actions)
 
@@ -188,9 +251,7 @@ def last_moment_time_unaware_optimum(
     refines around the best one; at T=2, gamma=1 the optimum is 0.5 (value 0.25) and for T>2
     it is never to jump.
     """
-    def values(p: np.ndarray) -> np.ndarray:
-        return last_moment_time_unaware_return(model, time_limit, gamma, p)
-
+    values = functools.partial(last_moment_time_unaware_return, model, time_limit, gamma)
     grid = np.linspace(0.0, 1.0, resolution)
     returns = values(grid)
     best = int(np.argmax(returns))

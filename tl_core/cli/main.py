@@ -15,6 +15,7 @@ from typing import Any, NoReturn
 from tl_core.cli.campaign import add_campaign_parser, cmd_campaign
 from tl_core.cli.common import RunFailed, UsageError, add_executor_options, add_store_options
 from tl_core.cli.format import format_result
+from tl_core.cli.probe import add_probe_parser, cmd_probe
 from tl_core.cli.runs import add_runs_parser, cmd_runs
 from tl_core.cli.static import add_static_parser, cmd_static
 from tl_core.cli.train import cmd_eval, cmd_sweep, cmd_train
@@ -126,6 +127,7 @@ def build_parser(extensions: Sequence[Extension] = ()) -> argparse.ArgumentParse
     add_runs_parser(commands, _Parser)
     add_static_parser(commands, _Parser)
     add_campaign_parser(commands, _Parser)
+    add_probe_parser(commands, _Parser)
 
     reproduce = commands.add_parser(
         "reproduce", help="the paper's figures and claims, measured, in an offline HTML report"
@@ -306,4 +308,5 @@ COMMANDS = {
     "reproduce": cmd_reproduce,
     "presets": cmd_presets,
     "demo": cmd_demo,
+    "probe": cmd_probe,
 }

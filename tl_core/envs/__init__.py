@@ -15,6 +15,13 @@ ENVIRONMENTS: dict[str, tuple[str, int]] = {
     "tl/QueueOfCars-v0": ("tl_core.envs.queue_of_cars:QueueOfCarsEnv", 15),
     "tl/DifficultGridworld-v0": ("tl_core.envs.difficult_gridworld:DifficultGridworldEnv", 200),
     "tl/InfiniteCubePusher-v0": ("tl_core.envs.infinite_cube_pusher:InfiniteCubePusherEnv", 50),
+    "tl/ProbeConstant-v0": ("tl_core.envs.probe_constant:ProbeConstantEnv", 25),
+    "tl/ProbeCalibration-v0": ("tl_core.envs.probe_calibration:ProbeCalibrationEnv", 50),
+    "tl/ProbeLastState-v0": ("tl_core.envs.probe_last_state:ProbeLastStateEnv", 5),
+    "tl/ProbeTerminalAtLimit-v0": (
+        "tl_core.envs.probe_terminal_at_limit:ProbeTerminalAtLimitEnv",
+        5,
+    ),
 }
 
 

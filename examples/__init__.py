@@ -1,0 +1,1 @@
+"""Examples of learners `tl probe` can check (`tl probe examples.cleanrl_ppo:make_buggy`)."""
