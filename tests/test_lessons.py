@@ -27,6 +27,7 @@ EXPECTED_ORDER = [
     "partial-episode-bootstrapping",
     "peb-in-control",
     "timeouts-and-experience-replay",
+    "why-time-unaware-agents-often-do-fine",
     "summary",
 ]
 

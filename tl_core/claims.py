@@ -499,3 +499,84 @@ def photo_finish_typical_ta_end_step() -> float:
     if demo is None:
         raise LookupError("fig5-photo-finish/gamma1 ships no policies in static/campaign")
     return float(_campaign().runs[demo.run_key].evaluation["median_end_step"])
+
+
+# -- section 5, the Discussion: why time-unaware agents often do fine ----------------------------
+
+DISCUSSION_GAMMA, DISCUSSION_LONG_LIMIT, DISCUSSION_SMALL_GAMMA = 0.99, 1000, 0.5
+
+
+def _constant_reward_model():
+    from tl_core.envs.probe_constant import probe_constant_model
+
+    return probe_constant_model(reward=discussion_constant_reward())
+
+
+@claim("Discussion: the constant reward of the worked example (our choice)", fmt="{:.0f}")
+def discussion_constant_reward() -> float:
+    return 1.0
+
+
+@claim("Discussion: the worked example's discount (our choice)", fmt="{:g}")
+def discussion_gamma() -> float:
+    return DISCUSSION_GAMMA
+
+
+@claim("Discussion: the worked example's long limit (our choice)", fmt="{:.0f}")
+def discussion_long_limit() -> float:
+    return float(DISCUSSION_LONG_LIMIT)
+
+
+@claim("Discussion: the constant reward's value without a limit, r / (1 - γ)", fmt="{:.0f}")
+def discussion_true_value() -> float:
+    return float(exact.value_iteration(_constant_reward_model(), DISCUSSION_GAMMA).max())
+
+
+def _time_unaware_constant_value(time_limit: int) -> float:
+    model = _constant_reward_model()
+    q = exact.time_unaware_fixed_point(
+        model, exact.uniform_policy(model), time_limit, DISCUSSION_GAMMA
+    )
+    return float(q.max())
+
+
+@claim(
+    "Discussion: a time-unaware learner's value of the constant reward at the long limit, "
+    "r / (1 - γ (1 - 1/T)) (section 2.2's leakage, the other way)",
+    fmt="{:.0f}",
+)
+def discussion_time_unaware_value_long_limit() -> float:
+    return _time_unaware_constant_value(DISCUSSION_LONG_LIMIT)
+
+
+@claim("Discussion: the same at ten times the limit", fmt="{:.0f}")
+def discussion_time_unaware_value_longer_limit() -> float:
+    return _time_unaware_constant_value(10 * DISCUSSION_LONG_LIMIT)
+
+
+@claim("Discussion: the perceived chance that a step is not the last, at the long limit")
+def discussion_chance_to_go_on() -> float:
+    model = _constant_reward_model()
+    chance = exact.perceived_continuation(model, exact.uniform_policy(model), DISCUSSION_LONG_LIMIT)
+    return float(chance[0])
+
+
+@claim("Discussion: a small discount (our choice)", fmt="{:g}")
+def discussion_small_gamma() -> float:
+    return DISCUSSION_SMALL_GAMMA
+
+
+@claim("standard agent's value of the centre cell at the small discount", fmt="{:.1f}")
+def two_goal_centre_leaked_value_small_gamma() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    q = exact.time_unaware_fixed_point(
+        model, exact.uniform_policy(model), 3, DISCUSSION_SMALL_GAMMA
+    )
+    return float(q.max(-1)[12])
+
+
+@claim(
+    "the Arcade Learning Environment's time limit, in minutes (section 5)", paper=5.0, fmt="{:.0f}"
+)
+def ale_time_limit_minutes() -> float:
+    return 5.0
