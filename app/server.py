@@ -14,14 +14,24 @@ from tl_core.runs import RunManager
 log = logging.getLogger(__name__)
 
 
+def connection_request(server: viser.ViserServer, client_id: int):
+    """The HTTP request that opened a browser's websocket, or None. viser does not expose it,
+    so this reads its live connections; a test (tests/test_classroom.py) guards it against
+    viser changing them."""
+    connections = getattr(getattr(server, "_websock_server", None), "_live_connections", {})
+    return getattr(connections.get(client_id), "request", None)
+
+
 def connection_path(server: viser.ViserServer, client_id: int) -> str | None:
     """The path of a browser's websocket (the classroom's teacher link points it at
-    /teacher/<token>). viser does not expose it, so this reads its live connections; a test
-    (tests/test_classroom.py) guards it against viser changing them."""
-    connections = getattr(getattr(server, "_websock_server", None), "_live_connections", {})
-    connection = connections.get(client_id)
-    request = getattr(connection, "request", None)
-    return getattr(request, "path", None)
+    /teacher/<token>, a shared link at /link?view=...)."""
+    return getattr(connection_request(server, client_id), "path", None)
+
+
+def connection_host(server: viser.ViserServer, client_id: int) -> str | None:
+    """The host and port the browser reached the server at (its Host header)."""
+    headers = getattr(connection_request(server, client_id), "headers", None)
+    return headers.get("Host") if headers is not None else None
 
 
 DEFAULT_MAX_ACTIVE_RUNS = 200  # runs queued or training at once, from all browsers together
@@ -88,7 +98,13 @@ class Dashboard:
         try:
             path = connection_path(self.server, client.client_id)
             is_teacher = self.classroom is not None and self.classroom.is_teacher_path(path)
-            session = ClientSession(self, client, is_teacher=is_teacher)
+            session = ClientSession(
+                self,
+                client,
+                is_teacher=is_teacher,
+                path=path,
+                host=connection_host(self.server, client.client_id) or self.url.split("//")[1],
+            )
         except Exception:
             log.exception("cannot build the page for client %s", client.client_id)
             return

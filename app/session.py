@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Protocol
 
 from app.guard import guard_client
 from app.lesson_player import LessonPlayer
+from app.share_link import LinkState, is_link_path, limits_of, page_url, parse_link
 from app.views import VIEWS, load_view, view_title
 
 if TYPE_CHECKING:
@@ -38,9 +39,17 @@ class Server(Protocol):
 
 class ClientSession:
     def __init__(
-        self, dashboard: Server, client: viser.ClientHandle, is_teacher: bool = False
+        self,
+        dashboard: Server,
+        client: viser.ClientHandle,
+        is_teacher: bool = False,
+        path: str | None = None,
+        host: str = "127.0.0.1:8080",
     ) -> None:
+        """`path`: the page's websocket path (a shared link's carries a view and its
+        settings); `host`: where the browser reached the server, for the links it shares."""
         self.dashboard = dashboard
+        self.host = host
         self.client = client
         self.manager = dashboard.manager
         self.classroom = dashboard.classroom
@@ -54,8 +63,11 @@ class ClientSession:
         guard_client(client, self.notify)
         # The page gets its controls only once each has its callback: a control sent before
         # that could be changed by a quick client (or a busy server) with nobody listening.
+        link, problems = self._read_link(path)
         with client.atomic():
-            self._build()
+            self._build(link.view if link else next(iter(VIEWS)))
+        if link is not None:
+            self.open_link(link, problems)
         if self.classroom is not None:
             self.classroom.join(self)
             if self.is_student:  # start where the teacher is
@@ -63,7 +75,7 @@ class ClientSession:
                 if lesson_id is not None:
                     self.follow_teacher(lesson_id, step)
 
-    def _build(self) -> None:
+    def _build(self, first_view: str) -> None:
         gui = self.client.gui
         gui.configure_theme(control_width="large", dark_mode=False, show_logo=False)
         gui.main_panel.dock_right()
@@ -78,7 +90,62 @@ class ClientSession:
             "View", list(self.titles.values()), initial_value=self.titles[next(iter(VIEWS))]
         )
         self.picker.on_update(lambda _event: self.show_title(self.picker.value))
-        self.show(next(iter(VIEWS)))
+        self.share_button = gui.add_button(
+            "Share link", hint="A link that reopens this view with its settings"
+        )
+        self.share_text = gui.add_text("Link", "", visible=False)
+        self.share_button.on_click(lambda _event: self.share())
+        self.show(first_view)
+
+    # -- shared links -----------------------------------------------------------------------------
+
+    def _read_link(self, path: str | None) -> tuple[LinkState | None, list[str]]:
+        if not is_link_path(path):
+            return None, []
+        from app.lessons import load_lessons
+
+        lessons = {lesson.id: len(lesson.steps) for lesson in load_lessons().lessons}
+        return parse_link(
+            path or "", VIEWS, lambda view: limits_of(load_view(view)), lessons, next(iter(VIEWS))
+        )
+
+    def link_state(self) -> LinkState:
+        """Where this browser is: its view, that view's settings, its lesson and step."""
+        view = self.views[self.current or next(iter(VIEWS))]
+        player = self.player
+        lesson = player.lesson if player is not None else None
+        return LinkState(
+            view.id,
+            view.current_settings(),
+            None if lesson is None else lesson.id,
+            player.step if player is not None and lesson is not None else 0,
+        )
+
+    def share(self) -> str:
+        url = page_url(self.host, self.link_state())
+        self.share_text.value = url
+        self.share_text.visible = True
+        return url
+
+    def open_link(self, link: LinkState, problems: list[str]) -> None:
+        """Go to a shared link's lesson step, then its view and settings."""
+        try:
+            if link.lesson is not None and self.player is not None:
+                self.player.go(link.lesson, link.step)
+            view = self.show(link.view)
+            if link.settings:
+                view.apply_settings(link.settings, {})
+        except Exception as error:  # a link must never take the page down
+            log.exception("cannot open the link")
+            problems = [*problems, f"{type(error).__name__}: {error}"]
+        if problems:
+            with contextlib.suppress(Exception):
+                self.client.add_notification(
+                    "Some of the link's values cannot be used: defaults are shown",
+                    "; ".join(problems),
+                    color="yellow",
+                    auto_close_seconds=20.0,
+                )
 
     def show_title(self, title: str) -> None:
         for view_id, known in self.titles.items():

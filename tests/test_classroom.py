@@ -1,5 +1,6 @@
 """Classroom mode: the teacher's link, students following and detaching, who may start what."""
 
+import re
 import urllib.parse
 
 import pytest
@@ -63,6 +64,7 @@ def test_a_wrong_token_is_a_student_and_students_cannot_start_ppo(classroom_serv
     page.get_by_text("you follow the teacher").wait_for(timeout=10_000)
     page.get_by_label("Explore on my own").click()
     choose_view(page, "Walker2d (Fig. 6)")  # nothing shipped for it: it would need training
+    page.get_by_text("nothing stored for these settings").first.wait_for(timeout=20_000)
+    page.get_by_role("button", name=re.compile("^Train")).click()
     page.get_by_text("only the teacher starts PPO runs").first.wait_for(timeout=20_000)
-    page.get_by_text("nothing stored for these settings").first.wait_for(timeout=10_000)
     page.close()

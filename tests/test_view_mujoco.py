@@ -1,7 +1,7 @@
 """The MuJoCo views: the policy player on its own, then the five views in a real browser.
 
-The views start PPO runs in the background when they open; these tests never wait for
-training and check the scenes with whatever policy is there (untrained at first).
+The views start no PPO run when they open: they play what the store holds (the shipped
+campaign's and static/'s policies), and Walker2d, for which nothing is shipped, stands still.
 """
 
 import os
@@ -19,8 +19,8 @@ from app.views.inverted_pendulum import padded, perfect_return
 from tests.dashboard_support import canvas_image, changed_fraction, choose_view, save_page
 from tests.test_mujoco_viser import FakeScene
 
-MUJOCO_VIEWS = ("photo-finish", "peb-hopper", "walker", "cube-pusher", "inverted-pendulum")
-PLAYING = re.compile(r"untrained policy|policy after")
+MUJOCO_VIEWS = ("photo-finish", "peb-hopper", "cube-pusher", "inverted-pendulum")  # shipped
+PLAYING = re.compile(r"policy after")
 
 # -- the player, without a browser ---------------------------------------------------------------
 
@@ -116,24 +116,44 @@ def test_synchronised_copies_start_their_episodes_together():
     assert ta.episodes == standard.episodes == 2
 
 
-def test_a_new_snapshot_is_taken_at_the_next_episode_start_only():
-    playing = player(time_limit=20)
+def test_a_new_snapshot_takes_over_at_once_in_a_fresh_episode():
+    playing = player(time_limit=1000)
     copy = playing.copies[0]
     assert copy.untrained
     snapshot = shifted_snapshot(copy, 0.5)
     before = copy.policy
+    playing.advance(5 * playing.dt)
+    assert copy.step == 5 and copy.episodes == 1
     assert playing.set_policy("Standard", snapshot, step=20_480)
     assert not playing.set_policy("Standard", snapshot, step=20_480)  # the same one again
-    playing.advance(5 * playing.dt)
-    assert copy.policy is before and copy.untrained  # mid-episode: nothing changes
-    while copy.episodes == 1:
-        playing.advance(playing.dt)
+    playing.advance(playing.dt)  # mid-episode: it does not wait for the 1000-step end
+    assert copy.episodes == 2 and copy.step == 1
     assert copy.policy is not before and copy.policy_step == 20_480 and not copy.untrained
     np.testing.assert_allclose(copy.policy.act(np.zeros(11)), before.act(np.zeros(11)) + 0.5)
     assert playing.set_policy("Standard", None)  # the run has no snapshot: untrained again
-    while copy.episodes == 2:
-        playing.advance(playing.dt)
-    assert copy.untrained
+    playing.advance(playing.dt)
+    assert copy.untrained and copy.episodes == 3
+
+
+def test_synchronised_copies_restart_together_when_one_gets_a_snapshot():
+    playing = player(copies=(("TA", True), ("Standard", False)), time_limit=300, sync_restarts=True)
+    ta, standard = playing.copies
+    playing.advance(10 * playing.dt)
+    playing.set_policy("TA", shifted_snapshot(ta, 0.1), step=1)
+    playing.advance(playing.dt)
+    assert ta.episodes == standard.episodes == 2 and ta.step == standard.step == 1
+
+
+def test_a_held_copy_without_a_policy_stands_still_while_the_others_play():
+    playing = player(
+        copies=(("TA", True), ("Standard", False)), time_limit=300, hold_untrained=True
+    )
+    ta, standard = playing.copies
+    playing.set_policy("TA", shifted_snapshot(ta, 0.0), step=1)
+    start = standard.data.qpos.copy()
+    playing.advance(20 * playing.dt)
+    assert ta.step > 0 and standard.step == 0
+    np.testing.assert_array_equal(standard.data.qpos, start)
 
 
 def test_a_snapshot_of_another_environment_is_refused():

@@ -201,7 +201,7 @@ def test_last_moment_view_plays_episodes_and_plots_p_jump(server, browser):
     page.close()
 
 
-def test_queue_of_cars_view_plays_episodes_and_ppo_starts_runs(server, browser):
+def test_queue_of_cars_view_plays_episodes_and_ppo_plays_the_shipped_runs(server, browser):
     page = open_dashboard(browser, server.url)
     choose_view(page, "Queue of Cars (Fig. 2)")
     wait_until_all_done(page)
@@ -211,9 +211,10 @@ def test_queue_of_cars_view_plays_episodes_and_ppo_starts_runs(server, browser):
     save_page(page, "queue-of-cars-page")
     page.get_by_role("combobox", name="Learner").click()
     page.get_by_role("option", name="PPO (Fig. 2)", exact=True).click()
-    page.get_by_text(re.compile(r"runs: .*(running|queued)")).locator(
+    # choosing PPO starts no training: the campaign's shipped PPO runs are shown
+    page.get_by_text(re.compile(r"runs: \d+ done \(\d+ from the store\)")).locator(
         "visible=true"
     ).first.wait_for(timeout=30_000)
-    page.get_by_role("button", name="Stop").click()  # no PPO training in the tests
-    page.wait_for_timeout(500)
+    show_the_plot(page, "P(dangerous): learned by PPO, and the optimum")
+    assert not page.get_by_text(re.compile(r"\d+ (running|queued)")).locator("visible=true").count()
     page.close()

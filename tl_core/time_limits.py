@@ -48,7 +48,7 @@ class Switches:
 
     @property
     def color(self) -> tuple[int, int, int]:
-        """RGB, the paper's TA blue and PEB green, the same in the dashboard and the report."""
+        """RGB, TA blue and PEB green as in the paper, the same in the dashboard and the report."""
         return AGENT_COLORS[self.name]
 
     @property
@@ -70,11 +70,13 @@ class Switches:
         return dataclasses.replace(config, time_aware=self.time_aware, peb=self.peb)
 
 
+# Okabe and Ito's orange, blue, bluish green and reddish purple: told apart under
+# deuteranopia and protanopia (tests/test_dashboard_projector.py checks it)
 AGENT_COLORS = {
-    "standard": (214, 120, 40),
-    "ta": (26, 115, 230),
-    "peb": (26, 153, 26),
-    "ta+peb": (120, 60, 180),
+    "standard": (230, 159, 0),
+    "ta": (0, 114, 178),
+    "peb": (0, 158, 115),
+    "ta+peb": (204, 121, 167),
 }
 STANDARD = Switches()
 TIME_AWARE = Switches(time_aware=True)

@@ -11,9 +11,11 @@ slow motion stays smooth. Episodes restart when they end (terminated or truncate
 motors off, and one stopped by the time limit (truncated) stays as it was; with
 `sync_restarts` every copy waits for the others, so they start their episodes together.
 
-A newer policy snapshot (`set_policy`) is taken at the copy's next episode start, never in the
-middle of an episode. Until a run has a snapshot a copy plays a freshly initialised policy
-(`untrained_policy`), and `PlayingCopy.untrained` says so.
+A newer policy snapshot (`set_policy`) takes over at once: the copy (with `sync_restarts`,
+every copy) starts a fresh episode with it at the next step, so a stored policy plays from the
+first frame and a new one never waits for a long episode to end. Until a run has a snapshot a
+copy has a freshly initialised policy (`untrained_policy`, and `PlayingCopy.untrained` says
+so); with `hold_untrained` it stands still in its first pose instead of playing it.
 
 Hooks, all called on the clock's thread with the player's lock held (so they must not wait for
 the view's lock, nor for anything slow: every player waits meanwhile): `on_step(copy, reward,
@@ -91,6 +93,7 @@ class PolicyPlayer:
         keep_seconds: float = 0.0,
         restart_delay: float = 0.0,
         sync_restarts: bool = False,
+        hold_untrained: bool = False,
         seed: int = 0,
     ) -> None:
         """`copies`: (label, time_aware) of each copy, in the order of their scenes."""
@@ -115,6 +118,7 @@ class PolicyPlayer:
         self.overlay_seconds = 1.0 / overlay_hz
         self.restart_delay = float(restart_delay)
         self.sync_restarts = sync_restarts
+        self.hold_untrained = hold_untrained
         self.seed = int(seed)
         self.interpolate = interpolable(self.copies[0].model)
         self.scenes: list[MujocoScene] = []
@@ -148,6 +152,7 @@ class PolicyPlayer:
             float(keep_seconds),
             float(restart_delay),
             bool(sync_restarts),
+            bool(hold_untrained),
             int(seed),
         )
         self.following: PolicyPlayer | None = None  # the leader this player mirrors
@@ -193,9 +198,10 @@ class PolicyPlayer:
         step: int | None = None,
         key: Any = None,
     ) -> bool:
-        """Play this snapshot (None: an untrained policy) from the next episode of `label`'s
-        copies on; `key` names the snapshot (default: the arrays' identity), so offering the
-        same one again changes nothing. Returns whether anything changed."""
+        """Play this snapshot (None: an untrained policy) in a fresh episode of `label`'s
+        copies, from their next step on; `key` names the snapshot (default: the arrays'
+        identity), so offering the same one again changes nothing. Returns whether anything
+        changed."""
         key = None if arrays is None else (id(arrays) if key is None else key)
         changed = False
         for copy in self.copies:
@@ -312,6 +318,7 @@ class PolicyPlayer:
             if self.replaying:
                 self._advance_replay(elapsed)
                 return 0
+            self._take_new_policies()
             for copy in self.copies:
                 if copy.finished:
                     copy.hold -= elapsed
@@ -321,6 +328,8 @@ class PolicyPlayer:
             self._debt -= steps * self.dt
             for _ in range(steps):
                 for copy in self.copies:
+                    if self._holds(copy):
+                        continue
                     if not copy.finished:
                         self._step(copy)
                     elif copy.falling:
@@ -350,10 +359,24 @@ class PolicyPlayer:
             if self.on_episode_end is not None:
                 self.on_episode_end(copy)
 
+    def _holds(self, copy: PlayingCopy) -> bool:
+        """The copy stands still: it has no policy to play, and the player holds those."""
+        return self.hold_untrained and copy.untrained
+
+    def _take_new_policies(self) -> None:
+        """Copies offered a new snapshot start a fresh episode with it (all of them, when
+        their restarts are synchronised)."""
+        renewed = [copy for copy in self.copies if copy.pending is not None]
+        if renewed and self.sync_restarts:
+            renewed = self.copies
+        for copy in renewed:
+            self._begin_episode(copy)
+
     def _restart_ready(self) -> None:
         finished = [copy for copy in self.copies if copy.finished]
         if self.sync_restarts:
-            if len(finished) == len(self.copies) and all(c.hold <= 0 for c in finished):
+            playing = [copy for copy in self.copies if not self._holds(copy)]
+            if len(finished) == len(playing) and all(c.hold <= 0 for c in finished):
                 for copy in finished:
                     self._begin_episode(copy)
             return

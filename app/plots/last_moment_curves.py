@@ -44,7 +44,7 @@ def p_jump_figure(
         yaxis={"title": "P(jump)", "range": [-0.05, 1.05]},
         legend={"orientation": "h", "y": -0.25},
         margin={"l": 50, "r": 10, "t": 40, "b": 10},
-        height=360,
         template="plotly_white",
+        font={"size": 13},
     )
     return figure

@@ -1,5 +1,7 @@
 """The Queue of Cars heat maps: P(dangerous) over (slot, remaining time), one panel per agent
-and one for the optimum, black 0 to white 1 as in the paper's Fig. 2."""
+and one for the optimum, on cividis (0 dark blue, 1 yellow: perceptually uniform and
+colour-blind safe, where the paper's Fig. 2 goes from black to white). Cells where the optimum
+is indifferent (the exit is out of reach) carry a mark of their own, a white ×."""
 
 from __future__ import annotations
 
@@ -16,8 +18,8 @@ def heatmap_figure(
     time_limit: int,
     title: str = "P(dangerous)",
 ) -> go.Figure:
-    """One heat map per panel over (slot, remaining time), black 0 to white 1, with the cells
-    where the optimum is indifferent (the exit is out of reach) marked."""
+    """One heat map per panel over (slot, remaining time), on cividis, with the cells where
+    the optimum is indifferent (the exit is out of reach) marked."""
     figure = make_subplots(
         rows=1,
         cols=len(panels),
@@ -36,7 +38,7 @@ def heatmap_figure(
                 y=taus,
                 zmin=0.0,
                 zmax=1.0,
-                colorscale=[[0.0, "rgb(0,0,0)"], [1.0, "rgb(255,255,255)"]],
+                colorscale="Cividis",
                 xgap=1,
                 ygap=1,
                 showscale=column == len(panels),
@@ -52,8 +54,13 @@ def heatmap_figure(
                 x=slots[marked_s],
                 y=taus[marked_t],
                 mode="markers",
-                marker={"symbol": "x-thin", "size": 7, "line": {"width": 1.5, "color": "orange"}},
-                name="exit out of reach: both actions equal",
+                marker={
+                    "symbol": "x",
+                    "size": 9,
+                    "color": "white",
+                    "line": {"width": 1, "color": "rgb(20,20,20)"},
+                },
+                name="× exit out of reach: both actions equal",
                 showlegend=column == 1,
                 hoverinfo="skip",
             ),
@@ -66,12 +73,12 @@ def heatmap_figure(
     figure.update_yaxes(dtick=2, range=[0.5, time_limit + 0.5])
     figure.update_yaxes(title_text="remaining time", row=1, col=1)
     figure.update_layout(
-        title={"text": title, "x": 0.5, "font": {"size": 13}},
-        height=420,
+        title={"text": title, "x": 0.5, "font": {"size": 14}},
+        font={"size": 13},
         margin={"l": 45, "r": 5, "t": 60, "b": 10},
-        legend={"orientation": "h", "y": -0.22, "font": {"size": 10}},
+        legend={"orientation": "h", "y": -0.22, "font": {"size": 12}},
         plot_bgcolor="rgb(200,200,210)",
         template="plotly_white",
     )
-    figure.update_annotations(font_size=11)
+    figure.update_annotations(font_size=13)
     return figure

@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from app.colors import probability_colors
 from app.scenes.meshes import box
 from app.scenes.queue_drive import Drive
 from tl_core.envs.queue_of_cars import N_SLOTS
@@ -199,8 +200,7 @@ class Road:
         if p_now is None:
             colours = np.full((N_SLOTS, 3), 128, dtype=np.uint8)
         else:
-            grey = np.clip(20 + 235 * np.asarray(p_now), 0, 255).astype(np.uint8)
-            colours = np.repeat(grey[:, None], 3, axis=1)
+            colours = probability_colors(np.asarray(p_now))
         self.strip.batched_colors = colours
 
     def reset_pose(self) -> None:

@@ -15,6 +15,9 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from app.binding import BoundRun, RunBinding
+from app.estimates import training_estimate
+from app.plot_window import PlotWindow
+from app.stand_ins import StandIn, nearest_stored
 from app.throttle import Throttle
 from app.ticker import Ticker
 from tl_core.campaign.demos import DemoVariant, demo_variant
@@ -29,6 +32,7 @@ TA_LABEL = "Time-aware (TA)"
 PEB_LABEL = "Partial-episode bootstrapping (PEB)"
 REDRAW_HZ = 4.0
 SETTLE_SECONDS = 0.3  # a dragged slider settles before runs are requested
+TRAIN = "Train"
 
 
 class View:
@@ -48,6 +52,8 @@ class View:
     campaign: ClassVar[tuple[str, tuple[str, ...]] | None] = None
     demo: DemoVariant | None = None  # the committed campaign variant it plays, if any
     demo_note: Any = None  # the panel's line on which seeds it plays
+    stand_ins: dict[str, StandIn]  # variant label -> the nearest stored runs shown instead
+    plot_window: PlotWindow | None = None  # the view's plot, floating over the canvas
 
     def __init__(self, session: ViewHost) -> None:
         self.session = session
@@ -63,6 +69,7 @@ class View:
         self._redraw = Throttle(self._safe_redraw, REDRAW_HZ)
         self._settle: threading.Timer | None = None
         self._tickers: list[Ticker] = []
+        self.stand_ins = {}
         self.demo = demo_variant(*self.campaign) if self.campaign else None
         self.config, _ = resolve(get_preset(self.preset), self._campaign_overrides())
         self.folder = self.gui.add_folder(self.title)
@@ -96,9 +103,10 @@ class View:
             self.time_limit_slider = gui.add_slider("Time limit T", low, high, 1, initial)
         self.seeds_slider = gui.add_slider("Seeds", 1, self.max_seeds, 1, self.default_seeds)
         self.demo_note = gui.add_markdown(self._demo_text()) if self.demo else None
-        buttons = gui.add_button_group("Runs", ("Train", "Stop"))
+        self.buttons = buttons = gui.add_button_group("Runs", (TRAIN, "Stop"))
         self.progress = gui.add_progress_bar(0.0, animated=False)
         self.status = gui.add_markdown("*status:* starting")
+        self.training_note = gui.add_markdown("")
         for control in self.setting_controls():
             control.on_update(lambda _event: self.settings_changed())
         buttons.on_click(lambda event: self._button(event.target.value))
@@ -109,7 +117,7 @@ class View:
         return controls
 
     def _button(self, which: str) -> None:
-        if which == "Train":
+        if which.startswith(TRAIN):
             self.request_runs(force=True)
         elif which == "Stop":
             stopped = self.binding.stop()
@@ -203,32 +211,107 @@ class View:
             self._settle.daemon = True
             self._settle.start()
 
+    @property
+    def trains_on_open(self) -> bool:
+        """Tabular runs take well under a second: they start with the view. PPO runs take
+        minutes to hours: only Train starts them, and the nearest stored result is shown."""
+        return get_preset(self.preset).kind == "tabular"
+
     def request_runs(self, force: bool = False) -> None:
-        """Show the runs for the current settings: stored or running ones at once, the others
-        started in the background (if this client may start them)."""
+        """Show the runs for the current settings: stored or running ones at once; missing
+        ones started in the background where the view trains on open or Train was pressed
+        (and this client may start them), else the nearest stored ones in their place."""
         if self.closed:
             return
-        self.session.wait_for_shipped_runs(timeout=20)
+        train = force or self.trains_on_open
+        if not self.session.wait_for_shipped_runs(timeout=20 if train else 0):
+            # Show what is stored now, and again once the shipped runs are all in the store.
+            threading.Thread(target=self._request_when_shipped, daemon=True).start()
         try:
             specs = self.specs()
         except PresetError as error:
             self.notify("Bad value", str(error), error=True)
             return
+        store = self.session.manager.store
         kind = get_preset(self.preset).kind
-        all_specs = [spec for group in specs.values() for spec in group]
-        fresh = len(all_specs) if force else self.binding.count_fresh(all_specs)
-        allowed, reason = self.session.may_start(kind, fresh)
+        missing = {
+            label: [spec for spec in group if store.find_reusable(spec.key) is None]
+            for label, group in specs.items()
+        }
+        retrain = force and not any(missing.values())  # Train with everything stored: again
+        fresh = sum(len(group) for group in (specs if retrain else missing).values())
+        allowed, reason = self.session.may_start(kind, fresh if train else 0)
+        starting = train and allowed
+        rows = [] if starting else store.list(status="done")
+        self.stand_ins = {} if starting else self._stand_ins(rows, specs, missing)
+        shown = {
+            label: list(self.stand_ins[label].specs) if label in self.stand_ins else group
+            for label, group in specs.items()
+        }
         try:
-            bound = self.binding.bind(specs, force=force and allowed, start=allowed)
+            bound = self.binding.bind(shown, force=retrain and allowed, start=starting)
         except Exception as error:  # a store that cannot be written, a bad config
             self.notify("Cannot start the runs", str(error), error=True)
             return
-        if allowed:
+        if starting:
             self.session.started(sum(not run.reused for run in bound))
-        else:
+        elif train:
             self.notify("Not started", reason)
+        self._describe_missing(rows, specs, {} if starting else missing)
         self.on_settings()
         self._redraw()
+
+    def _request_when_shipped(self) -> None:
+        if self.session.wait_for_shipped_runs(timeout=120) and not self.closed:
+            self.request_runs()
+
+    def _stand_ins(self, rows, specs, missing) -> dict[str, StandIn]:
+        """For each variant with nothing stored, the nearest stored runs, if any."""
+        found = {}
+        for label, group in specs.items():
+            if group and len(missing[label]) == len(group):
+                stand_in = nearest_stored(rows, group)
+                if stand_in is not None:
+                    found[label] = stand_in
+        return found
+
+    def _describe_missing(self, rows, specs, missing) -> None:
+        """Say what is shown instead of the missing runs, and how long training them takes."""
+        lines = []
+        for label, group in missing.items():
+            if not group:
+                continue
+            stand_in = self.stand_ins.get(label)
+            if stand_in is not None:
+                lines.append(
+                    f"**{label}**: nothing stored for these settings; shown: the nearest "
+                    f"stored run, {stand_in.describe()}."
+                )
+            elif len(group) < len(specs[label]):
+                lines.append(
+                    f"**{label}**: {len(specs[label]) - len(group)} of "
+                    f"{len(specs[label])} seeds stored; those are shown."
+                )
+            else:
+                env_id = group[0].config.get("env_id", self.preset)
+                lines.append(
+                    f"**{label}**: nothing is stored or shipped for {env_id} with these settings."
+                )
+        label = TRAIN
+        groups = [group for group in missing.values() if group]
+        if groups and get_preset(self.preset).kind == "ppo":
+            workers = getattr(self.session.manager.executor, "max_workers", 1)
+            estimate = training_estimate(
+                rows or self.session.manager.store.list(status="done"), groups, workers
+            )
+            if estimate is not None:
+                label = estimate.button()
+                lines.append(f"*{label}:* {estimate.basis}.")
+        if tuple(self.buttons.options) != (label, "Stop"):
+            self.buttons.options = (label, "Stop")
+        text = "\n\n".join(lines)
+        if self.training_note.content != text:
+            self.training_note.content = text
 
     def apply_settings(self, settings: dict[str, Any], options: dict[str, Any]) -> None:
         """Set the controls as a lesson step says: `settings` for the common ones (ta, peb,
@@ -256,6 +339,20 @@ class View:
                 continue
             own[label].value = value
         self.settings_changed()
+
+    def current_settings(self) -> dict[str, Any]:
+        """The common controls' values, in `apply_settings`'s keys (for a shared link)."""
+        settings: dict[str, Any] = {
+            "ta": bool(self.ta_box.value),
+            "peb": bool(self.peb_box.value),
+            "compare": bool(self.compare_box.value),
+        }
+        if self.gamma_slider is not None:
+            settings["gamma"] = float(self.gamma_slider.value)
+        if self.time_limit_slider is not None:
+            settings["time_limit"] = int(self.time_limit_slider.value)
+        settings["seeds"] = int(self.seeds_slider.value)
+        return settings
 
     def controls_by_label(self) -> dict[str, Any]:
         """The view's own input controls (not the common ones), by their label."""
@@ -323,6 +420,8 @@ class View:
     def set_visible(self, visible: bool) -> None:
         self.visible = visible
         self.folder.visible = visible
+        if self.plot_window is not None:
+            self.plot_window.set_visible(visible)
         self.on_visibility(visible)
         if visible:
             self._redraw()

@@ -12,13 +12,15 @@ from __future__ import annotations
 import numpy as np
 
 from app.playback.playing_copy import PlayingCopy
+from app.plot_window import PlotWindow
+from app.plots.pendulum_values import values_figure
 from app.views import view_title
 from app.views.mujoco_view import Lane, MujocoView, mix, orbit, variant_color
 from tl_core.time_limits import STANDARD, TIME_AWARE
 
 PLOT_HZ = 2.0
 RAIL_GAP = 2.8  # metres between the copies (the rail is 2 m long)
-IDEAL_LABEL = "perfect balancer's return"
+PLOT_ASPECTS = (0.7, 0.62)  # height / width of the plot, compact and large
 
 
 def perfect_return(time_limit: int, gamma: float) -> np.ndarray:
@@ -35,10 +37,6 @@ def padded(values: list[float], length: int) -> np.ndarray:
     count = min(len(values), length)
     out[:count] = values[:count]
     return out
-
-
-def css(rgb: tuple[int, int, int]) -> str:
-    return "rgb({}, {}, {})".format(*rgb)
 
 
 class InvertedPendulumView(MujocoView):
@@ -76,42 +74,30 @@ class InvertedPendulumView(MujocoView):
         self.values[copy.index] = [float(copy.policy.value_of(copy.obs))]
 
     def on_layout(self) -> None:
-        from viser import uplot
+        if self.plot_window is None:
+            with self.folder:
+                self.plot_window = PlotWindow(self.gui, "V(s_t)")
+                self.plot_window.set_visible(self.visible)
+            with self.plot_window.tab:
+                plot = self.gui.add_plotly(self._figure())
+            self.plot = self.plot_window.hold(plot, PLOT_ASPECTS)
+        else:
+            self.plot.figure = self._figure()
 
-        if self.plot is not None:
-            self.plot.remove()
+    def _figure(self):
         limit = self.play_time_limit()
-        labels = [copy.label for copy in self.player_copies()]
-        series = [uplot.Series(label="step t")]
-        for label in labels:
-            series.append(
-                uplot.Series(label=f"{label}: V(s_t)", stroke=css(variant_color(label)), width=2)
+        lines = [
+            (
+                copy.label,
+                variant_color(copy.label),
+                padded(self.values.get(copy.index, []), limit + 1),
             )
-        series.append(
-            uplot.Series(label=IDEAL_LABEL, stroke="rgb(140, 140, 140)", dash=[6, 4], width=1.5)
-        )
-        with self.folder:
-            self.plot = self.gui.add_uplot(
-                self._plot_data(),
-                tuple(series),
-                title=f"V(s_t) in the current episode, T = {limit}",
-                scales={"x": uplot.Scale(time=False, auto=False, range=(0, limit))},
-                height=260,
-                aspect=1.6,
-                order=self.ta_box.order - 0.5,  # under the summary: the view's main content
-            )
+            for copy in self.player_copies()
+        ]
+        return values_figure(lines, perfect_return(limit, float(self.config.gamma)), limit)
 
     def player_copies(self) -> list[PlayingCopy]:
         return [lane.copy for lane in self.lanes]
-
-    def _plot_data(self) -> tuple[np.ndarray, ...]:
-        limit = self.play_time_limit()
-        steps = np.arange(limit + 1, dtype=float)
-        columns = [
-            padded(self.values.get(copy.index, []), limit + 1) for copy in self.player_copies()
-        ]
-        ideal = perfect_return(limit, float(self.config.gamma))
-        return (steps, *columns, ideal)
 
     def on_episode_start(self, lane: Lane) -> None:
         copy = lane.copy
@@ -126,7 +112,7 @@ class InvertedPendulumView(MujocoView):
         self._since_plot += elapsed
         if self.plot is not None and self._since_plot >= 1.0 / PLOT_HZ:
             self._since_plot = 0.0
-            self.plot.data = self._plot_data()
+            self.plot.figure = self._figure()
 
     def status_lines(self, copy: PlayingCopy) -> list[str]:
         values = self.values.get(copy.index) or [float("nan")]

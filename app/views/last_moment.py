@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.plot_window import PlotWindow
 from app.plots.last_moment_curves import p_jump_figure
 from app.scenes.last_moment_episode import episode_text
 from app.scenes.last_moment_stage import MAX_LAMPS, PLATFORM_B_X, Stage
@@ -23,6 +24,7 @@ from tl_core.time_limits import STANDARD, TIME_AWARE
 STEP_SECONDS = 0.6
 FRAME_SECONDS = 0.05
 LANE_SPACING = 3.6  # between the variants' scenes, along y
+PLOT_ASPECTS = (0.75, 0.6)  # height / width of the plot, compact and large
 
 
 class LastMomentView(View):
@@ -39,7 +41,10 @@ class LastMomentView(View):
 
     def build(self) -> None:
         self.play_box = self.gui.add_checkbox("Play episodes", True)
-        self.plot = self.gui.add_plotly(p_jump_figure([], int(self.config.time_limit)), aspect=1.2)
+        self.plot_window = PlotWindow(self.gui, "P(jump)")
+        with self.plot_window.tab:
+            plot = self.gui.add_plotly(p_jump_figure([], int(self.config.time_limit)))
+        self.plot = self.plot_window.hold(plot, PLOT_ASPECTS)
         self.stages: dict[str, Stage] = {}
         self._figure_key: tuple | None = None
         self.animate_lanes(self.play_box, self.stages, FRAME_SECONDS, STEP_SECONDS, self._step)

@@ -20,6 +20,7 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from app.colors import VARIANT_COLORS, value_colors
+from app.plot_window import PlotWindow
 from app.throttle import Throttle
 from app.views import view_title
 from app.views.base import View
@@ -156,6 +157,8 @@ EXPERIMENTS = (
 EXPERIMENTS_BY_TITLE = {experiment.title: experiment for experiment in EXPERIMENTS}
 DEFAULT_EXPERIMENT = "Two-Goal Gridworld"
 SWEEP_MAX_SEEDS = 30  # Fig. 7 averages 30 seeds
+CURVE_ASPECTS = (0.8, 0.66)  # height / width of the plot, compact and large
+SWEEP_ASPECTS = (1.3, 0.9)  # two panels, one above the other
 PANEL_TITLES = {"Standard": "Standard: without PEB", "PEB": "with PEB"}
 
 
@@ -253,11 +256,11 @@ def curve_figure(
         figure.update_xaxes(range=x_range)
         figure.update_yaxes(range=y_range)
     figure.update_annotations(font_size=13)
-    text = f"{title}<br><span style='font-size:11px'>{subtitle}</span>" if subtitle else title
+    text = f"{title}<br><span style='font-size:12px'>{subtitle}</span>" if subtitle else title
     figure.update_layout(
         title={"text": text, "font": {"size": 14}, "x": 0.02, "xanchor": "left"},
         template="plotly_white",
-        font={"size": 12},
+        font={"size": 13},
         margin={"l": 60, "r": 12, "t": 82 if title else 30, "b": 50 + 24 * legend_rows},
         legend={
             "orientation": "h",
@@ -328,17 +331,11 @@ class LearningCurvesView(View):
             order=first - 0.3,
         )
         self.experiment_menu.on_update(lambda _event: self.choose(self.experiment_menu.value))
-        self.plot = gui.add_plotly(
-            self.figure(), config={"displayModeBar": False}, aspect=1.0, order=first - 0.2
-        )
+        self.plot_window = PlotWindow(gui, "Learning curves", large=True, order=first - 0.2)
+        with self.plot_window.tab:
+            self.plot = gui.add_plotly(self.figure())
         self.note = gui.add_markdown(self.experiment.note, order=first - 0.1)
         self.figure_updates = FigureThrottle(self._publish)
-        self.heading = self.scene.add_label(
-            f"{self.root}/heading",
-            "Learning curves: see the plot in the side panel",
-            position=(0.0, 0.0, 0.0),
-            anchor="center-center",
-        )
         self._layout_for_experiment()
 
     def choose(self, title: str) -> None:
@@ -365,7 +362,7 @@ class LearningCurvesView(View):
             v.label for v in self.compare_variants
         )
         self.note.content = self.experiment.note
-        self.plot.aspect = 1.55 if sweep else 1.05  # height = width * aspect
+        self.plot_window.hold(self.plot, SWEEP_ASPECTS if sweep else CURVE_ASPECTS)
 
     # -- runs: one group per agent, or per (agent, swept value) for Fig. 7 ----------------------
 
@@ -446,11 +443,6 @@ class LearningCurvesView(View):
                 self.plot.figure = self.figure()
             except Exception as error:  # a drawing bug must not take the page down
                 self.notify("Display error", f"{type(error).__name__}: {error}", error=True)
-
-    def on_visibility(self, visible: bool) -> None:
-        self.heading.visible = visible
-        if visible:
-            self.session.look_at((0.0, 0.0, 0.0), (0.0, -4.0, 3.0))
 
     def close(self) -> None:
         super().close()

@@ -1,16 +1,18 @@
 """What the MuJoCo views share: a lane per variant, a policy player, labels and a speed slider.
 
 Each variant shown gets a lane: its copy of the model (coloured in the variant's colour), a
-label saying which agent it is and how far its training is ("untrained" until its run has a
-snapshot), and whatever markers the view adds. A lane is two scene frames: an anchor at the
-lane's offset, holding the labels and bars that stay put, and inside it a world frame holding
-the model, its floor and its ghosts. A view that `follow`s shifts each lane's world frame so
-its copy stays in sight however far it walks, like a treadmill, each lane on its own (the PEB
-hopper may be a kilometre ahead of the standard one that just fell and restarted).
+label saying which agent it is and how far its training is, and whatever markers the view
+adds. A copy with no policy to play (nothing stored, or training has not sent its first
+snapshot) stands still in its first pose, and its label says why. A lane is two scene
+frames: an anchor at the lane's offset, holding the labels and bars that stay put, and
+inside it a world frame holding the model, its floor and its ghosts. A view that `follow`s
+shifts each lane's world frame so its copy stays in sight however far it walks, like a
+treadmill, each lane on its own (the PEB hopper may be a kilometre ahead of the standard
+one that just fell and restarted).
 
 The view's runs are the base class's (`default_seeds = 1`: a scene plays one policy per
 variant, the first seed's newest snapshot); `redraw` hands new snapshots to the player, which
-takes each at its copy's next episode start.
+restarts the copy's episode with each at once.
 """
 
 from __future__ import annotations
@@ -327,6 +329,7 @@ class MujocoView(View):
             restart_delay=self.restart_delay,
             sync_restarts=self.sync_restarts,
             keep_seconds=self.keep_seconds,
+            hold_untrained=True,
         )
         step = np.asarray(self.lane_step, dtype=float)
         lanes = [
@@ -379,10 +382,12 @@ class MujocoView(View):
 
     def title_line(self, copy: PlayingCopy) -> str:
         if copy.untrained:
-            return f"{copy.label}: untrained policy"
+            return f"{copy.label}: {self.waiting_text(copy.label)}"
         seed = self.playing_seeds.get(copy.label)
         of_seed = "" if seed is None else f" (seed {seed})"
-        return f"{copy.label}{of_seed}: policy after {copy.policy_step:,} training steps"
+        line = f"{copy.label}{of_seed}: policy after {copy.policy_step:,} training steps"
+        stand_in = self.stand_ins.get(copy.label)
+        return line if stand_in is None else f"{line} ({stand_in.short()})"
 
     def _offer_snapshots(self) -> None:
         if self.player is None:

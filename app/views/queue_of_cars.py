@@ -3,10 +3,11 @@
 Each agent drives its car (red) behind a queue, 9 slots from the exit, with T=15 steps. "Safe"
 waits in the queue (the queue creeps forward one slot half of the time); "dangerous" pulls into
 the oncoming lane (one slot ahead 80% of the time, a crash 10%). The strip beside each road is
-the agent's P(dangerous) per slot at the current remaining time, black 0 to white 1 as in the
-paper. The heat maps put the learned P(dangerous) over (slot, remaining time) beside the
-time-limited optimum (backward induction): safe with time to spare, dangerous near the limit,
-and marked cells where both actions are worth the same because the exit is out of reach.
+the agent's P(dangerous) per slot at the current remaining time, on cividis (0 dark blue, 1
+yellow) as in the heat maps. The heat maps put the learned P(dangerous) over (slot,
+remaining time) beside the time-limited optimum (backward induction): safe with time to
+spare, dangerous near the limit, and a × where both actions are worth the same because the
+exit is out of reach.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from app.plot_window import PlotWindow
 from app.plots.queue_heatmaps import heatmap_figure
 from app.scenes.queue_road import EXIT_X, Road
 from app.throttle import Throttle
@@ -30,6 +32,7 @@ STEP_SECONDS = 0.6
 FRAME_SECONDS = 0.05
 FIGURE_SECONDS = 0.5  # plots are resent at most twice a second
 ROAD_SPACING = 3.4  # between the variants' roads, along y
+PLOT_ASPECTS = (0.8, 0.62)  # height / width of the heat maps, compact and large
 
 
 class QueueOfCarsView(View):
@@ -40,7 +43,8 @@ class QueueOfCarsView(View):
     summary = (
         "The exit is 9 slots away and T=15. Safe: advance with probability 0.5. Dangerous "
         "(overtake): advance 0.8, crash 0.1. Heat maps: P(dangerous) per slot and remaining "
-        "time, learned against the time-limited optimum (0 black, 1 white)."
+        "time, learned against the time-limited optimum (0 dark blue, 1 yellow; × where both "
+        "actions are worth the same)."
     )
 
     def build(self) -> None:
@@ -55,7 +59,10 @@ class QueueOfCarsView(View):
         self.play_box = gui.add_checkbox("Play episodes", True)
         limit = int(self.config.time_limit)
         p, hopeless = optimum_p_dangerous(limit, float(self.config.gamma))
-        self.plot = gui.add_plotly(heatmap_figure([("Optimum", p)], hopeless, limit), aspect=0.9)
+        self.plot_window = PlotWindow(gui, "P(dangerous)")
+        with self.plot_window.tab:
+            plot = gui.add_plotly(heatmap_figure([("Optimum", p)], hopeless, limit))
+        self.plot = self.plot_window.hold(plot, PLOT_ASPECTS)
         self.roads: dict[str, Road] = {}
         self.per_seed: dict[str, list[tuple[int, np.ndarray]]] = {}
         self._cache: dict[tuple[str, int], np.ndarray] = {}
