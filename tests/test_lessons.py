@@ -28,6 +28,7 @@ EXPECTED_ORDER = [
     "peb-in-control",
     "timeouts-and-experience-replay",
     "why-time-unaware-agents-often-do-fine",
+    "check-your-own-code",
     "summary",
 ]
 

@@ -580,3 +580,89 @@ def two_goal_centre_leaked_value_small_gamma() -> float:
 )
 def ale_time_limit_minutes() -> float:
     return 5.0
+
+
+# -- tl probe: the constant probe's exact values (tl_core/probe/answers.py) -----------------------
+
+
+def _constant_probe_answer(limit_index: int, treatment: str):
+    from tl_core.probe.answers import exact_answers
+    from tl_core.probe.probes import GAMMA, PROBES
+
+    return exact_answers(PROBES["constant"][limit_index], GAMMA)[treatment]
+
+
+@claim("tl probe: the discount every probe is learned with", fmt="{:g}")
+def probe_gamma() -> float:
+    from tl_core.probe.probes import GAMMA
+
+    return GAMMA
+
+
+@claim("tl probe: the constant probe's reward per step", fmt="{:g}")
+def probe_reward() -> float:
+    from tl_core.envs.probe_constant import PROBE_REWARD
+
+    return PROBE_REWARD
+
+
+@claim("tl probe: the constant probe's short time limit", fmt="{:d}")
+def probe_short_limit() -> float:
+    from tl_core.probe.probes import SHORT_LIMIT
+
+    return SHORT_LIMIT
+
+
+@claim("tl probe: the constant probe's long time limit", fmt="{:d}")
+def probe_long_limit() -> float:
+    from tl_core.probe.probes import LONG_LIMIT
+
+    return LONG_LIMIT
+
+
+@claim("tl probe: the constant probe's value with bootstrapping, r/(1-gamma), either limit")
+def probe_bootstrap_value() -> float:
+    from tl_core.probe.answers import BOOTSTRAPS
+
+    return _constant_probe_answer(0, BOOTSTRAPS).first.low
+
+
+def _stops_value(limit_index: int, monte_carlo: bool) -> float:
+    from tl_core.probe.answers import TERMINATES
+
+    band = _constant_probe_answer(limit_index, TERMINATES).first
+    return band.low if monte_carlo else band.high
+
+
+@claim("tl probe: TD(0) cutting returns at truncations, r/(1-gamma(1-1/T)), short T", fmt="{:.3f}")
+def probe_td0_value_short_limit() -> float:
+    return _stops_value(0, monte_carlo=False)
+
+
+@claim("tl probe: the same, long T", fmt="{:.3f}")
+def probe_td0_value_long_limit() -> float:
+    return _stops_value(1, monte_carlo=False)
+
+
+@claim("tl probe: Monte Carlo cutting returns at truncations, short T", fmt="{:.3f}")
+def probe_monte_carlo_value_short_limit() -> float:
+    return _stops_value(0, monte_carlo=True)
+
+
+@claim("tl probe: Monte Carlo cutting returns at truncations, long T", fmt="{:.3f}")
+def probe_monte_carlo_value_long_limit() -> float:
+    return _stops_value(1, monte_carlo=True)
+
+
+@claim("tl probe: a time-aware value at the first step of a long-limit episode", fmt="{:.3f}")
+def probe_time_aware_first_value() -> float:
+    from tl_core.probe.answers import TIME_AWARE
+
+    return _constant_probe_answer(1, TIME_AWARE).first.low
+
+
+@claim("tl probe: a time-aware value at the last step, r", fmt="{:.3f}")
+def probe_time_aware_last_value() -> float:
+    from tl_core.probe.answers import TIME_AWARE
+
+    return _constant_probe_answer(1, TIME_AWARE).last.low

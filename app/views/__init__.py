@@ -24,6 +24,7 @@ VIEWS: dict[str, tuple[str, str]] = {
         "Learning curves (Figs. 3, 6, 7)",
         "app.views.learning_curves:LearningCurvesView",
     ),
+    "probe-results": ("Check your own code (tl probe)", "app.views.probe_results:ProbeResultsView"),
 }
 
 

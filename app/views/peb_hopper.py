@@ -2,7 +2,8 @@
 
 Both agents trained on 200-step episodes. At the time limit the PEB agent bootstraps from the
 value of the state it reached (the limit is not the end of the task), the standard agent
-treats it as a terminal state (the world ends after 200 steps). Played here without a limit
+treats it as a terminal state it cannot see coming (to it, any step ends the episode with a
+chance of about 1 in 200). Played here without a limit
 (up to 10^6 steps, as evaluated), the PEB hopper keeps hopping while the standard one falls.
 Each lane follows its hopper and counts its steps; a fall is announced before the restart.
 

@@ -15,5 +15,5 @@ class WalkerView(PEBLocomotionView):
     summary = (
         "Walker2d-v5 trained on 300-step episodes, played here without a time limit (up to "
         "10^6 steps). PEB bootstraps at the timeouts and keeps walking; the standard agent "
-        "learned that the world ends after 300 steps."
+        "treated each timeout as a fall, without seeing it come."
     )

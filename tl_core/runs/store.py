@@ -8,6 +8,8 @@ Tables:
 - `snapshots`: the arrays the views need (Q tables, policy weights, ...) at intervals, as
   `.npz` bytes (read back without pickle); only the newest `retention` per run are kept.
 - `checkpoints`: paths of PPO checkpoint files, for resuming a failed run.
+- `probe_results`: what `tl probe` measured, one row per (target, settings, steps, seeds,
+  probes, probe code version), as its JSON; `shipped` marks rows imported from static/.
 
 Each method is one transaction, so a process killed mid-write leaves the file as it was
 before or after that write. Reads may come from any process; a run manager is the only writer
@@ -17,6 +19,7 @@ of the runs it owns.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import json
 import os
@@ -87,6 +90,14 @@ CREATE TABLE IF NOT EXISTS checkpoints (
     created REAL NOT NULL,
     PRIMARY KEY (run_id, step)
 );
+CREATE TABLE IF NOT EXISTS probe_results (
+    key TEXT PRIMARY KEY,
+    target TEXT NOT NULL,
+    created REAL NOT NULL,
+    shipped INTEGER NOT NULL DEFAULT 0,
+    result TEXT NOT NULL
+);
+CREATE INDEX IF NOT EXISTS probe_results_by_created ON probe_results (created);
 """
 
 
@@ -479,6 +490,49 @@ class RunStore:
 
     def checkpoint_dir(self, run_id: str) -> Path:
         return self.path.parent / f"{self.path.stem}-checkpoints" / run_id
+
+    # -- what `tl probe` measured ----------------------------------------------------------------
+
+    def add_probe_result(self, result: dict[str, Any], shipped: bool = False) -> str:
+        """Store a probe result (`ProbeResult.to_json()`, with its `code_version` and
+        `created`); a measured one replaces the row of the same key, a shipped one never
+        replaces anything. Returns the key."""
+        key = probe_result_key(result)
+        verb = "INSERT OR IGNORE" if shipped else "INSERT OR REPLACE"
+        self._write(
+            f"{verb} INTO probe_results (key, target, created, shipped, result) VALUES (?,?,?,?,?)",
+            (
+                key,
+                result["target"],
+                float(result.get("created") or time.time()),
+                int(shipped),
+                json.dumps(result, sort_keys=True),
+            ),
+        )
+        return key
+
+    def probe_results(self) -> list[dict[str, Any]]:
+        """Every stored probe result, newest first: key, target, created, shipped, result."""
+        rows = self._read("SELECT * FROM probe_results ORDER BY created DESC, key")
+        return [
+            {**dict(row), "shipped": bool(row["shipped"]), "result": json.loads(row["result"])}
+            for row in rows
+        ]
+
+
+def probe_result_key(result: dict[str, Any]) -> str:
+    """A stable hash of what a probe result answers for: target, settings, steps, seeds,
+    the probe runs and the version of the probe code that measured it."""
+    identity = {
+        "target": result["target"],
+        "settings": result.get("settings", {}),
+        "steps": result.get("steps"),
+        "seeds": result.get("seeds", []),
+        "probes": sorted(result.get("evidence", {})),
+        "code_version": result.get("code_version", ""),
+    }
+    text = json.dumps(identity, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 def _run(row: sqlite3.Row) -> dict[str, Any]:
