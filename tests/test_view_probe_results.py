@@ -35,12 +35,37 @@ def shipped_targets() -> list[str]:
     return [result["target"] for result in json.loads(SHIPPED_RESULTS.read_text())]
 
 
-def test_the_shipped_table_holds_our_agents_with_their_verdicts():
+def test_the_shipped_table_holds_our_agents_sb3s_and_the_examples_with_their_verdicts():
     shipped = json.loads(SHIPPED_RESULTS.read_text())
-    verdicts = {result["target"]: result["bootstraps_at_truncation"] for result in shipped}
-    assert {"tl:q-standard", "tl:q-peb", "tl:standard", "tl:peb"} <= set(verdicts)
-    assert verdicts["tl:q-standard"] is False and verdicts["tl:q-peb"] is True
-    assert verdicts["tl:standard"] is False and verdicts["tl:peb"] is True
+    no_timeouts = {"replay_buffer_kwargs": {"handle_timeout_termination": False}}
+
+    def handles_timeouts(result) -> bool:
+        buffer = result["settings"].get("replay_buffer_kwargs") or {}
+        return buffer.get("handle_timeout_termination", True)
+
+    verdicts = {
+        (result["target"], handles_timeouts(result)): (
+            result["bootstraps_at_truncation"],
+            result["time_aware"],
+        )
+        for result in shipped
+    }
+    assert verdicts == {
+        ("tl:q-standard", True): (False, False),
+        ("tl:q-ta", True): (False, True),
+        ("tl:q-peb", True): (True, False),
+        ("tl:standard", True): (False, False),
+        ("tl:ta", True): (False, True),
+        ("tl:peb", True): (True, False),
+        ("sb3:PPO", True): (True, False),
+        ("sb3:A2C", True): (True, False),
+        ("sb3:DQN", True): (True, False),
+        ("sb3:DQN", False): (False, False),
+        ("examples.cleanrl_ppo:make_buggy", True): (False, False),
+        ("examples.cleanrl_ppo:make_fixed", True): (True, False),
+    }
+    [no_timeout_row] = [r for r in shipped if not handles_timeouts(r)]
+    assert no_timeout_row["overrides"] == no_timeouts
     assert all(result["code_version"] and result["created"] for result in shipped)
 
 

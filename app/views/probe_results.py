@@ -24,6 +24,9 @@ from tl_core.shipped import STATIC_DIR
 
 SHIPPED_RESULTS = STATIC_DIR / "probes" / "results.json"
 TABLE_WIDTH = 880  # fits the canvas beside the side panel at 1280 px
+# fixed column widths (px): the browser's automatic layout squeezed the verdicts whenever a
+# long value sat in another column
+COLUMNS = "".join(f"<col style='width:{w}px'>" for w in (180, 215, 95, 70, 150, 150))
 MARGIN = 16
 TREATMENTS = {a.BOOTSTRAPS: "bootstraps", a.TERMINATES: "stops", a.TIME_AWARE: "time-aware"}
 CELL = "padding:5px 8px;border-bottom:1px solid #ddd;vertical-align:top;text-align:left"
@@ -155,8 +158,9 @@ def table_html(rows: list[dict[str, Any]]) -> str:
         body.append(f"<tr><td style='{CELL}' colspan=6>no probe results stored yet</td></tr>")
     return (
         "<div style='font-size:13px;line-height:1.35;padding-right:14px'>"
-        "<table style='border-collapse:collapse;width:100%'>"
-        f"<thead><tr>{header}</tr><tr>{exact}</tr></thead><tbody>{''.join(body)}</tbody>"
+        "<table style='border-collapse:collapse;width:100%;table-layout:fixed;"
+        "overflow-wrap:anywhere'>"
+        f"<colgroup>{COLUMNS}</colgroup><thead><tr>{header}</tr><tr>{exact}</tr></thead><tbody>{''.join(body)}</tbody>"
         "</table>"
         f"<p style='margin-top:12px'>Probe your own learner: <code>{COMMAND}</code></p>"
         f"<p style='{NOTE};font-size:13px'>{EXPLANATION}</p></div>"
