@@ -122,7 +122,9 @@ class Dashboard:
 
     def stop(self) -> None:
         self._stopping.set()
-        self.static_ready.wait(timeout=30)  # the import ends after the artifact it is on
+        # the import stops after the run it is on; a daemon, it cannot hold the exit longer
+        # (SQLite rolls back a transaction cut short)
+        self.static_ready.wait(timeout=10)
         with self._lock:
             sessions = list(self.sessions.values())
             self.sessions.clear()
@@ -150,5 +152,5 @@ def import_campaign_runs(store, should_stop=lambda: False) -> list[str]:
     imported: list[str] = []
     for experiment, variant in dict.fromkeys(preferred):  # in order, once each
         if (experiment, variant) in results.variants and not should_stop():
-            imported += import_variant(store, experiment, variant, results)
+            imported += import_variant(store, experiment, variant, results, should_stop)
     return imported

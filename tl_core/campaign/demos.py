@@ -129,14 +129,27 @@ def demo_variant(
     return None
 
 
-def import_variant(store, experiment: str, variant: str, results: CampaignResults) -> list[str]:
-    """Every shipped policy of a variant as a finished run of `store` (see `import_demos`)."""
+def import_variant(
+    store,
+    experiment: str,
+    variant: str,
+    results: CampaignResults,
+    should_stop: Callable[[], bool] = lambda: False,
+) -> list[str]:
+    """Every shipped policy of a variant as a finished run of `store` (see `import_demos`);
+    it stops before the next run once `should_stop()` (a server shutting down)."""
     runs = [
         run
         for run in results.runs.values()
         if (run.experiment, run.variant) == (experiment, variant) and "policy" in run.entry
     ]
-    return [key for run in runs if (key := _import_run(store, run)) is not None]
+    imported = []
+    for run in runs:
+        if should_stop():
+            break
+        if (key := _import_run(store, run)) is not None:
+            imported.append(key)
+    return imported
 
 
 def import_demos(store, demos: Sequence[Demo], results: CampaignResults) -> list[str]:
