@@ -242,7 +242,8 @@ class View:
         fresh = sum(len(group) for group in (specs if retrain else missing).values())
         allowed, reason = self.session.may_start(kind, fresh if train else 0)
         starting = train and allowed
-        rows = [] if starting else store.list(status="done")
+        # the store's finished runs are read only when some are missing (stand-ins, estimate)
+        rows = store.list(status="done") if any(missing.values()) else []
         self.stand_ins = {} if starting else self._stand_ins(rows, specs, missing)
         shown = {
             label: list(self.stand_ins[label].specs) if label in self.stand_ins else group
@@ -301,9 +302,7 @@ class View:
         groups = [group for group in missing.values() if group]
         if groups and get_preset(self.preset).kind == "ppo":
             workers = getattr(self.session.manager.executor, "max_workers", 1)
-            estimate = training_estimate(
-                rows or self.session.manager.store.list(status="done"), groups, workers
-            )
+            estimate = training_estimate(rows, groups, workers)
             if estimate is not None:
                 label = estimate.button()
                 lines.append(f"*{label}:* {estimate.basis}.")
