@@ -156,7 +156,7 @@ def start(manager, item: VariantState, say: Say = print) -> list[str]:
             step, _, run_id = max(resumable)
             latest.setdefault(spec.agent, {})[run_id] = step
             run_ids[spec.key] = run_id
-    for agent, ids, step, common in _resume_groups(manager.store, latest):
+    for agent, ids, step, common in resume_groups(manager.store, latest):
         for begin in range(0, len(ids), manager.group_size):
             chunk = ids[begin : begin + manager.group_size]
             try:
@@ -172,7 +172,7 @@ def start(manager, item: VariantState, say: Say = print) -> list[str]:
     return [run_ids[spec.key] for spec in item.specs]
 
 
-def _resume_groups(store, latest: dict[str, dict[str, int]]):
+def resume_groups(store, latest: dict[str, dict[str, int]]):
     """(agent, run ids, step, whether from a kept checkpoint other than the latest) for each
     group to resume. An agent's runs go on as one group from the latest step they all kept a
     checkpoint of: a campaign killed while a group's members were writing their checkpoints
@@ -206,6 +206,9 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
             "metrics": run["metrics"],
             "curve": columns([_point(p) for p in manager.curve(run_id)]),
         }
+        resumed = manager.store.resumes(run_id)
+        if resumed:  # provenance: new episodes began at these steps
+            entry["resumed_at"] = resumed
         if item.experiment.ship_policies and spec.kind == "tabular":
             table = _ship_table(manager, run, spec, path.parent / "tables" / item.variant.name)
             entry["table"] = table.relative_to(out).as_posix()
@@ -229,7 +232,7 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
         },
         "runs": runs,
     }
-    _write_atomically(path, dump(result))
+    write_atomically(path, dump(result))
     return path
 
 
@@ -250,7 +253,7 @@ def measure_variant(item: VariantState, out: Path) -> Path:
             continue
         checkpoint = load_checkpoint(out / entry["policy"])
         entry["evaluation"] = measure(checkpoint["policy"], checkpoint["config"])
-        _write_atomically(path, dump(result))
+        write_atomically(path, dump(result))
     return path
 
 
@@ -314,7 +317,7 @@ def _ship_table(manager, run: dict[str, Any], spec: RunSpec, folder: Path) -> Pa
     return path
 
 
-def _write_atomically(path: Path, text: str) -> None:
+def write_atomically(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(path.name + ".tmp")
     temporary.write_text(text)
@@ -326,11 +329,15 @@ def estimate(
     out: Path,
     workers: int,
     measured_from: Sequence[VariantState] = (),
+    done_steps: dict[str, int] | None = None,
 ) -> dict[str, Any]:
     """Steps left (in Hopper steps, Ant and Humanoid weighted) and hours at the rate the
-    campaign has measured so far (or `DEFAULT_WORKER_RATE` per worker)."""
+    campaign has measured so far (or `DEFAULT_WORKER_RATE` per worker). `done_steps`: steps
+    the unwritten variants have already done, by label (packed progress)."""
+    done_steps = done_steps or {}
     left = sum(
-        item.steps * STEP_COST.get(item.experiment.preset, 1.0)
+        max(0, item.steps - done_steps.get(_label(item), 0))
+        * STEP_COST.get(item.experiment.preset, 1.0)
         for item in items
         if item.state in ("missing", "stale")
     )

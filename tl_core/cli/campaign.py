@@ -1,5 +1,6 @@
-"""`tl campaign run|measure|status|list`: the paper's experiments at the paper's scale,
-written to static/campaign/ as each variant finishes."""
+"""`tl campaign run|measure|status|list|pack`: the paper's experiments at the paper's scale,
+written to static/campaign/ as each variant finishes; `pack` carries the runs of unfinished
+variants to another machine or checkout (static/campaign-progress/), and `run` takes them up."""
 
 from __future__ import annotations
 
@@ -21,19 +22,39 @@ def add_campaign_parser(commands, parser_class) -> None:
     measure = actions.add_parser(
         "measure", help="run the claims' evaluations of written variants that lack them"
     )
-    for parser in (run, status, listing, measure):
+    pack = actions.add_parser(
+        "pack",
+        help="copy the unfinished variants' runs (checkpoints, curves) from the store into a "
+        "folder to commit or copy; `run` there goes on from them",
+    )
+    for parser in (run, status, listing, measure, pack):
         parser.add_argument("names", nargs="*", help="only these experiments (default: all)")
         parser.add_argument("--out", help="where results go (default: static/campaign)")
         parser.add_argument("--json", action="store_true")
+    for parser in (run, status, pack):
+        parser.add_argument(
+            "--progress",
+            help="the packed runs' folder (default: campaign-progress next to --out)",
+        )
     add_store_options(run)
+    add_store_options(pack)
     add_executor_options(run)
     status.add_argument("--workers", type=int, help="for the estimate (default: one per core)")
 
 
 def cmd_campaign(args: argparse.Namespace, emit) -> int:
+    from tl_core.campaign.progress import ProgressError
+
+    try:
+        return _campaign(args, emit)
+    except ProgressError as error:
+        raise UsageError(str(error)) from None
+
+
+def _campaign(args: argparse.Namespace, emit) -> int:
     import os
 
-    from tl_core.campaign import runner
+    from tl_core.campaign import progress, runner
     from tl_core.campaign.experiments import BY_NAME, EXPERIMENTS
     from tl_core.shipped import STATIC_DIR
 
@@ -43,6 +64,7 @@ def cmd_campaign(args: argparse.Namespace, emit) -> int:
     # all: the paper's programme; by name, investigations too
     chosen = [BY_NAME[name] for name in dict.fromkeys(args.names)] if args.names else EXPERIMENTS
     out = Path(args.out) if args.out else STATIC_DIR / "campaign"
+    progress_dir = _progress_dir(args, out)
     if args.action == "list":
         rows = [
             {
@@ -63,7 +85,9 @@ def cmd_campaign(args: argparse.Namespace, emit) -> int:
         emit(rows, text)
         return 0
     if args.action == "status":
-        return _status(args, emit, runner, chosen, out, os.cpu_count() or 1)
+        return _status(args, emit, runner, chosen, out, progress_dir, os.cpu_count() or 1)
+    if args.action == "pack":
+        return _pack(args, emit, runner, chosen, out, progress_dir)
     if args.action == "measure":
         items = [s for s in runner.states(out, chosen) if s.state == "unmeasured"]
         say = (lambda line: print(line, file=sys.stderr, flush=True)) if args.json else print
@@ -78,6 +102,9 @@ def cmd_campaign(args: argparse.Namespace, emit) -> int:
     manager = open_manager(args, tasks=10_000)
     say = (lambda line: print(line, file=sys.stderr, flush=True)) if args.json else print
     try:
+        if progress_dir.is_dir():
+            for line in progress.unpack(manager.store, runner.states(out, chosen), progress_dir):
+                say(line)
         written = runner.run(manager, chosen, out, say)
     finally:
         manager.close()
@@ -89,21 +116,70 @@ def cmd_campaign(args: argparse.Namespace, emit) -> int:
     return 0 if not left else 1
 
 
-def _status(args, emit, runner, chosen, out: Path, cores: int) -> int:
+def _progress_dir(args, out: Path) -> Path:
+    from tl_core.campaign.progress import default_folder
+
+    if getattr(args, "progress", None):
+        return Path(args.progress)
+    return default_folder(out)
+
+
+def _pack(args, emit, runner, chosen, out: Path, folder: Path) -> int:
+    from tl_core.campaign import progress
+    from tl_core.runs.store import RunStore, StoreError
+
+    store_path = Path(args.store) if args.store else None
+    if store_path is not None and not store_path.is_file():
+        raise UsageError(f"no run store at {store_path}")
+    try:
+        store = RunStore(store_path)
+    except StoreError as error:
+        raise UsageError(str(error)) from None
+    try:
+        packed = progress.pack(store, runner.states(out, chosen), folder)
+    finally:
+        store.close()
+    rows = [
+        {"variant": p.label, "runs": p.runs, "finished": p.finished, "steps": p.steps}
+        for p in packed
+    ]
+    lines = [
+        f"{r['variant']:<40} {r['runs']:>3} runs ({r['finished']} finished), "
+        f"{r['steps']:>13,} steps"
+        for r in rows
+    ]
+    lines.append(f"packed into {folder}" if rows else f"nothing to pack; {folder} is up to date")
+    emit({"folder": str(folder), "variants": rows}, "\n".join(lines))
+    return 0
+
+
+def _status(args, emit, runner, chosen, out: Path, folder: Path, cores: int) -> int:
     from tl_core.campaign.experiments import EXPERIMENTS
+    from tl_core.campaign.progress import packed
 
     workers = cores if args.workers is None else args.workers
     if workers < 1:
         raise UsageError(f"--workers must be at least 1, got {workers}")
     items = runner.states(out, chosen)
     everything = runner.states(out, EXPERIMENTS)  # the rate measured over all that is written
-    estimate = runner.estimate(items, out, workers, everything)
+    carried = packed(items, folder)
+    estimate = runner.estimate(
+        items, out, workers, everything, {k: p.steps for k, p in carried.items()}
+    )
     rows = [
-        {"variant": _name(s), "figure": s.experiment.figure, "state": s.state, "steps": s.steps}
+        {
+            "variant": _name(s),
+            "figure": s.experiment.figure,
+            "state": s.state,
+            "steps": s.steps,
+            "packed_steps": carried[_name(s)].steps if _name(s) in carried else 0,
+        }
         for s in items
     ]
     lines = [
-        f"{r['variant']:<40} {r['figure']:<11} {r['state']:<10} {r['steps']:>13,}" for r in rows
+        f"{r['variant']:<40} {r['figure']:<11} {r['state']:<10} {r['steps']:>13,}"
+        + (f"  ({r['packed_steps']:,} packed)" if r["packed_steps"] else "")
+        for r in rows
     ]
     lines.append(
         f"left: {estimate['steps_left']:,} Hopper-equivalent steps, about "

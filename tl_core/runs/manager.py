@@ -203,6 +203,7 @@ class RunManager:
         }
         for run in runs:
             self.store.requeue(run["id"], self.owner)
+            self.store.add_resume(run["id"], step)
         self._start(task)
         return [Submission(run["id"], False) for run in runs]
 

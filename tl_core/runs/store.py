@@ -8,6 +8,8 @@ Tables:
 - `snapshots`: the arrays the views need (Q tables, policy weights, ...) at intervals, as
   `.npz` bytes (read back without pickle); only the newest `retention` per run are kept.
 - `checkpoints`: paths of PPO checkpoint files, for resuming a failed run.
+- `resumes`: the steps a run went on from a checkpoint (its environments started new
+  episodes there, so its numbers differ from an uninterrupted run's from that step on).
 - `probe_results`: what `tl probe` measured, one row per (target, settings, steps, seeds,
   probes, probe code version), as its JSON; `shipped` marks rows imported from static/.
 
@@ -87,6 +89,12 @@ CREATE TABLE IF NOT EXISTS checkpoints (
     run_id TEXT NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
     step INTEGER NOT NULL,
     path TEXT NOT NULL,
+    created REAL NOT NULL,
+    PRIMARY KEY (run_id, step)
+);
+CREATE TABLE IF NOT EXISTS resumes (
+    run_id TEXT NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+    step INTEGER NOT NULL,
     created REAL NOT NULL,
     PRIMARY KEY (run_id, step)
 );
@@ -487,6 +495,17 @@ class RunStore:
             "SELECT step, path FROM checkpoints WHERE run_id=? ORDER BY step", (run_id,)
         )
         return {int(step): str(path) for step, path in rows}
+
+    def add_resume(self, run_id: str, step: int) -> None:
+        self._write(
+            "INSERT OR REPLACE INTO resumes (run_id, step, created) VALUES (?,?,?)",
+            (run_id, int(step), time.time()),
+        )
+
+    def resumes(self, run_id: str) -> list[int]:
+        """The steps the run went on from a checkpoint, in order."""
+        rows = self._read("SELECT step FROM resumes WHERE run_id=? ORDER BY step", (run_id,))
+        return [int(row[0]) for row in rows]
 
     def checkpoint_dir(self, run_id: str) -> Path:
         return self.path.parent / f"{self.path.stem}-checkpoints" / run_id
