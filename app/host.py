@@ -7,12 +7,12 @@ or the server, and the app's imports stay free of cycles.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
     import viser
 
+    from app.framing import Shot
     from tl_core.runs import RunManager
 
 
@@ -34,8 +34,16 @@ class ViewHost(Protocol):
         """Count runs this browser started."""
         ...
 
-    def look_at(self, target: Sequence[float], position: Sequence[float]) -> None:
-        """Point the browser's camera at `target` from `position`."""
+    def frame(self, shot: Shot) -> None:
+        """Fit the browser's camera to `shot` (again when its window changes size)."""
+        ...
+
+    def portrait(self) -> bool:
+        """Whether the browser's canvas is taller than wide (a phone's)."""
+        ...
+
+    def reframe(self, shot: Shot) -> None:
+        """The view's content changed: fit the camera again, unless the user moved it."""
         ...
 
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 import contextlib
 import logging
 import threading
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Protocol
 
+from app.camera_fit import CameraFitter
 from app.guard import guard_client
 from app.lesson_player import LessonPlayer
 from app.share_link import LinkState, is_link_path, limits_of, page_url, parse_link
@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     import viser
 
     from app.classroom import Classroom
+    from app.framing import Shot
     from app.views.base import View
     from tl_core.runs import RunManager
 
@@ -61,6 +62,7 @@ class ClientSession:
         self.player: LessonPlayer | None = None
         self._lock = threading.RLock()
         guard_client(client, self.notify)
+        self.camera_fitter = CameraFitter(client)
         # The page gets its controls only once each has its callback: a control sent before
         # that could be changed by a quick client (or a busy server) with nobody listening.
         link, problems = self._read_link(path)
@@ -190,11 +192,17 @@ class ClientSession:
         with contextlib.suppress(Exception):  # the browser may have gone
             self.client.add_notification(title, body, color="red", auto_close_seconds=10.0)
 
-    def look_at(self, target: Sequence[float], position: Sequence[float]) -> None:
-        """Point this browser's camera at `target` from `position` (world coordinates)."""
-        camera = self.client.camera
-        camera.position = tuple(float(x) for x in position)
-        camera.look_at = tuple(float(x) for x in target)
+    def frame(self, shot: Shot) -> None:
+        """Fit this browser's camera to `shot`, and again when its window changes size."""
+        self.camera_fitter.frame(shot)
+
+    def portrait(self) -> bool:
+        """Whether this browser's canvas is taller than wide (a phone's)."""
+        return self.camera_fitter.portrait
+
+    def reframe(self, shot: Shot) -> None:
+        """The view's content changed: fit the camera again, unless the user moved it."""
+        self.camera_fitter.reframe(shot)
 
     def may_start(self, kind: str, fresh_runs: int) -> tuple[bool, str]:
         """Whether this browser may start `fresh_runs` new runs: the server's limit on runs

@@ -99,6 +99,70 @@ def test_a_shipped_agent_plays_from_the_first_frame(serve, browser, view_id):
     page.close()
 
 
+# -- framing -----------------------------------------------------------------------------------
+
+FRAMED_VIEWS = ("photo-finish", "two-goal", "cube-pusher")  # scenes with no plot window
+WINDOWS = ((1280, 720), (1920, 1080), (1024, 768), (390, 844))
+EDGE = 3  # px along the free part's edges that must show only the background
+
+
+def free_canvas(page, name: str) -> np.ndarray:
+    """Where the content is drawn in the canvas's free part (above the phone's panel sheet),
+    as a mask; the page is saved as a test artifact."""
+    from io import BytesIO
+
+    from PIL import Image
+
+    for button in page.locator(".mantine-Notification-closeButton").all():
+        button.click()  # software rendering's warning would count as content
+    page.wait_for_timeout(400)
+    box = page.locator("canvas").first.bounding_box()
+    png = page.screenshot(path=str(save_page(page, name)))
+    image = np.asarray(Image.open(BytesIO(png)).convert("RGB"), dtype=np.int16)
+    left, top = round(box["x"]), round(box["y"])
+    canvas = image[top : top + round(box["height"]), left : left + round(box["width"])]
+    width, height = canvas.shape[1], canvas.shape[0]
+    if width < 576 and height > width:
+        canvas = canvas[: int(height * 0.4)]
+    return np.abs(canvas - 255).sum(-1) > 40
+
+
+def assert_framed(mask: np.ndarray, what: str) -> None:
+    height, width = mask.shape
+    ys, xs = np.nonzero(mask)
+    assert len(xs), f"{what}: nothing drawn"
+    for side, strip in {
+        "left": mask[:, :EDGE], "right": mask[:, -EDGE:],
+        "top": mask[:EDGE], "bottom": mask[-EDGE:],
+    }.items():  # fmt: skip
+        assert not strip.any(), f"{what}: content cut off at the {side}"
+    filled = max((xs.max() - xs.min()) / width, (ys.max() - ys.min()) / height)
+    # labels are fitted at their largest (a canvas's pixel ratio is not known exactly)
+    assert filled > 0.7, f"{what}: the content fills only {filled:.0%} of the canvas"
+
+
+@pytest.mark.parametrize("width,height", WINDOWS)
+def test_each_scene_fits_the_window_with_nothing_cut_off(serve, browser, width, height):
+    page = open_dashboard(browser, serve.url, width, height)
+    for view_id in FRAMED_VIEWS:
+        choose_view(page, view_title(view_id))
+        page.wait_for_timeout(2500)
+        name = f"framing-{view_id}-{width}x{height}"
+        assert_framed(free_canvas(page, name), name)
+    page.close()
+
+
+def test_a_resized_window_is_framed_again(serve, browser):
+    page = open_dashboard(browser, serve.url, 1280, 720)
+    choose_view(page, view_title("photo-finish"))
+    page.wait_for_timeout(2500)
+    assert_framed(free_canvas(page, "framing-resize-before-1280x720"), "1280x720")
+    page.set_viewport_size({"width": 1024, "height": 768})
+    page.wait_for_timeout(2500)
+    assert_framed(free_canvas(page, "framing-resize-after-1024x768"), "resized to 1024x768")
+    page.close()
+
+
 # -- links that reopen a view -----------------------------------------------------------------
 
 

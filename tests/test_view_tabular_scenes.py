@@ -178,15 +178,17 @@ def show_the_plot(page, title: str) -> None:
 
 
 def assert_the_scene_animates(page, name: str) -> None:
-    """Two pictures of the scene ~1.5 s apart differ (a starved software renderer gets two
-    more tries)."""
+    """Two pictures of the scene ~1.5 s apart differ: its agents or its labels moved (a
+    still scene renders the very same pixels; a starved software renderer gets more tries)."""
     before = canvas_image(page, name)
     changes = []
-    for _ in range(3):
+    for _ in range(6):
         page.wait_for_timeout(1500)
-        changes.append(changed_fraction(before, canvas_image(page)))
-        if changes[-1] > 0.001:
+        now = canvas_image(page)
+        changes.append(changed_fraction(before, now))
+        if changes[-1] > 0.0003:
             return
+        before = now
     raise AssertionError(f"the scene did not change: changed fractions {changes}")
 
 

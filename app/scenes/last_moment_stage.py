@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from app.colors import VARIANT_COLORS
+from app.framing import box as box_corners
+from app.framing import labels_of
 from app.scenes.last_moment_episode import Episode
 from app.scenes.meshes import box
 from tl_core.envs.last_moment import STATE_A, STATE_B
@@ -114,6 +116,14 @@ class Stage:
         self.episode = Episode(1)
         self._lamp_key: tuple | None = None
         self.place(self.at(STATE_A))
+
+    def framed(self) -> tuple[np.ndarray, tuple]:
+        """What the camera must show of the stage: both platforms, the jump, lamps, labels."""
+        low = (-0.8, self.y - 0.8, TOP_B - 0.4)
+        high = (PLATFORM_B_X + 0.8, self.y + 0.8, 0.9)
+        return np.concatenate([box_corners(low, high), self.lamp_positions]), labels_of(
+            self.handles
+        )
 
     def at(self, state: int) -> np.ndarray:
         centre = self.a_centre if state == STATE_A else self.b_centre

@@ -8,6 +8,8 @@ from typing import Any
 import numpy as np
 
 from app.colors import probability_colors
+from app.framing import box as box_corners
+from app.framing import labels_of
 from app.scenes.meshes import box
 from app.scenes.queue_drive import Drive
 from tl_core.envs.queue_of_cars import N_SLOTS
@@ -168,6 +170,12 @@ class Road:
         self.show_cars(self.drive.cars)
 
     # -- posing ---------------------------------------------------------------------------
+
+    def framed(self) -> tuple[np.ndarray, tuple]:
+        """What the camera must show of the road: the road, the slots' strip, the labels."""
+        low = (-1.2, self.strip_y - 0.2, 0.0)
+        high = (EXIT_X + 0.8, self.y + LANE / 2 + 0.85, 0.5)
+        return box_corners(low, high), labels_of(self.handles)
 
     def pose(self, slot: float, lateral: float, yaw: float) -> None:
         position = np.array([slot * SLOT, self.y + lateral, 0.0])

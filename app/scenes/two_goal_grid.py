@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from app.colors import value_colors
+from app.framing import box as box_corners
+from app.framing import labels_of
 from app.scenes.meshes import box
 
 ARROW = {"up": (0, 1), "down": (0, -1), "left": (-1, 0), "right": (1, 0)}
@@ -55,6 +57,13 @@ class GridDrawing:
             position=tuple(self.centres[0] + [0, -0.25, 0.2]),
         )
         self.state, self.elapsed = 0, 0
+
+    def framed(self) -> tuple[np.ndarray, tuple]:
+        """What the camera must show of the grid: its tiles and title."""
+        rows, cols = self.model.grid_shape
+        low = np.add(self.origin, (-0.5, -(rows - 1) - 0.5, 0.0))
+        high = np.add(self.origin, (cols - 0.5, 0.5, 0.1))
+        return box_corners(low, high), labels_of([self.title])
 
     def paint(
         self,

@@ -4,7 +4,8 @@ Train / Stop, a progress bar and a status line, all bound to real runs.
 A view subclass names its preset and draws: `build()` adds its own controls and scene nodes,
 `redraw()` paints the latest snapshots (called at most `REDRAW_HZ` times a second, off the
 training thread). "Time-aware (TA)" and "Partial-episode bootstrapping (PEB)" define the agent
-trained and shown; "Compare" lays out the view's variants side by side instead.
+trained and shown; "Compare" lays out the view's variants side by side instead. The panel
+ends with an "Export" folder (`app.exports.ExportPanel`), fed by `export_table()`.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 from app.binding import BoundRun, RunBinding
 from app.estimates import training_estimate
+from app.exports import ExportPanel, Table
 from app.plot_window import PlotWindow
 from app.stand_ins import StandIn, nearest_stored
 from app.throttle import Throttle
@@ -78,6 +80,7 @@ class View:
                 self.gui.add_markdown(self.summary)
             self._build_controls()
             self.build()
+            self.exports = ExportPanel(self)
         self.set_visible(False)
 
     # -- the common controls --------------------------------------------------------------------
@@ -260,6 +263,7 @@ class View:
             self.notify("Not started", reason)
         self._describe_missing(rows, specs, {} if starting else missing)
         self.on_settings()
+        self.exports.sync()
         self._redraw()
 
     def _request_when_shipped(self) -> None:
@@ -423,6 +427,7 @@ class View:
             self.plot_window.set_visible(visible)
         self.on_visibility(visible)
         if visible:
+            self.exports.sync()
             self._redraw()
 
     def on_visibility(self, visible: bool) -> None:
@@ -501,6 +506,16 @@ class View:
         if not self.binding.runs(label):
             return "no runs for these settings: press Train"
         return "training…"
+
+    def export_table(self) -> Table:
+        """The view's data for the Export folder (`app.exports`); views give what they draw.
+        Here: the runs shown, one row each."""
+        rows = [
+            (run.label, run.spec.seed, run.status, run.step, run.snapshot_step, run.run_id)
+            for run in self.binding.runs()
+        ]
+        columns = ("agent", "seed", "status", "training_step", "snapshot_step", "run_id")
+        return Table.of(columns, rows)
 
     def close(self) -> None:
         self.closed = True

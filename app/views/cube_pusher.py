@@ -9,11 +9,9 @@ learns that whatever is not reached within 50 steps is worth nothing.
 
 from __future__ import annotations
 
-import numpy as np
-
 from app.playback.playing_copy import PlayingCopy
 from app.views import view_title
-from app.views.mujoco_view import Lane, MujocoView, mix, orbit
+from app.views.mujoco_view import Lane, MujocoView, mix
 from tl_core.time_limits import PEB, STANDARD
 
 ARENA_GAP = 2.4  # metres between the arenas' centres (the walls span 1.8 m)
@@ -35,6 +33,8 @@ class CubePusherView(MujocoView):
     tint = 0.0  # the ball, cube and target keep their colours; the plate says which agent
     label_position = (0.0, PLATE_SIZE / 2, 0.05)
     label_anchor = "bottom-center"
+    view_angle = (68.0, 0.0)
+    lane_box = ((-0.9, -0.9, 0.0), (0.9, 0.9, 0.2))  # the arena inside its walls
     restart_delay = 1.0
     summary = (
         "The Infinite Cube Pusher: the ball (red) pushes the cube (blue) onto the target "
@@ -61,7 +61,3 @@ class CubePusherView(MujocoView):
         if end is not None:
             lines.append(f"last episode: {int(end.info.get('targets_reached', 0))} targets")
         return lines
-
-    def camera(self):
-        width = ARENA_GAP * max(1, len(self.lanes))
-        return orbit(self.lane_centre() + np.array([0.0, 0.1, 0.0]), 0.62 * width + 0.5, 68.0)

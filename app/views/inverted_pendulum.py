@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.exports import Table
 from app.playback.playing_copy import PlayingCopy
 from app.plot_window import PlotWindow
 from app.plots.pendulum_values import values_figure
 from app.views import view_title
-from app.views.mujoco_view import Lane, MujocoView, mix, orbit, variant_color
+from app.views.mujoco_view import Lane, MujocoView, mix, variant_color
 from tl_core.time_limits import STANDARD, TIME_AWARE
 
 PLOT_HZ = 2.0
@@ -49,6 +50,8 @@ class InvertedPendulumView(MujocoView):
     lane_step = (RAIL_GAP, 0.0, 0.0)
     tint = 0.75
     label_position = (0.0, 0.0, 0.95)
+    view_angle = (15.0, 0.0)
+    lane_box = ((-1.25, -0.4, -0.12), (1.25, 0.4, 0.9))  # the plate, the rail, the pole
     restart_delay = 0.5
     summary = (
         "InvertedPendulum-v5, T=1000: +1 per step kept up. The plot: each agent's value "
@@ -77,6 +80,7 @@ class InvertedPendulumView(MujocoView):
         if self.plot_window is None:
             with self.folder:
                 self.plot_window = PlotWindow(self.gui, "V(s_t)")
+                self.plot_window.on_resize = lambda: self.session.reframe(self.shot())
                 self.plot_window.set_visible(self.visible)
             with self.plot_window.tab:
                 plot = self.gui.add_plotly(self._figure())
@@ -114,10 +118,25 @@ class InvertedPendulumView(MujocoView):
             self._since_plot = 0.0
             self.plot.figure = self._figure()
 
+    def export_table(self) -> Table:
+        """The plot's series: each agent's V(s_t) at every step t of its current episode, and
+        the return a pendulum kept up earns from step t."""
+        limit = self.play_time_limit()
+        perfect = perfect_return(limit, float(self.config.gamma))
+        rows = [
+            (copy.label, seed, copy.policy_step, copy.episodes, t, value, perfect[t])
+            for copy in self.player_copies()
+            for seed in [self.playing_seeds.get(copy.label)]
+            for t, value in enumerate(list(self.values.get(copy.index, []))[: limit + 1])
+        ]
+        columns = ("agent", "seed", "policy_step", "episode", "t", "value", "perfect_return")
+        return Table.of(columns, rows)
+
     def status_lines(self, copy: PlayingCopy) -> list[str]:
         values = self.values.get(copy.index) or [float("nan")]
         return [f"step {copy.step} / {copy.time_limit}, V(s_t) = {values[-1]:.1f}"]
 
-    def camera(self):
-        width = RAIL_GAP * max(1, len(self.lanes))
-        return orbit(self.lane_centre() + np.array([0.0, 0.0, 0.3]), 0.65 * width + 0.6, 15.0)
+    def covers(self) -> tuple:
+        if self.plot_window is None or not self.visible:
+            return ()
+        return (self.plot_window.cover(),)

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.exports import Table
+from app.framing import framed_shot
 from app.plot_window import PlotWindow
 from app.plots.last_moment_curves import p_jump_figure
 from app.scenes.last_moment_episode import episode_text
-from app.scenes.last_moment_stage import MAX_LAMPS, PLATFORM_B_X, Stage
+from app.scenes.last_moment_stage import MAX_LAMPS, Stage
 from app.views import view_title
 from app.views.base import View
 from tl_core.analysis.last_moment import exact_p_jump, learned_p_jump
@@ -22,6 +24,7 @@ from tl_core.envs.last_moment import STATE_A
 from tl_core.time_limits import STANDARD, TIME_AWARE
 
 STEP_SECONDS = 0.6
+VIEW_ANGLE = (53.0, 0.0)  # the camera's elevation and azimuth, degrees
 FRAME_SECONDS = 0.05
 LANE_SPACING = 3.6  # between the variants' scenes, along y
 PLOT_ASPECTS = (0.75, 0.6)  # height / width of the plot, compact and large
@@ -42,6 +45,7 @@ class LastMomentView(View):
     def build(self) -> None:
         self.play_box = self.gui.add_checkbox("Play episodes", True)
         self.plot_window = PlotWindow(self.gui, "P(jump)")
+        self.plot_window.on_resize = self._refit
         with self.plot_window.tab:
             plot = self.gui.add_plotly(p_jump_figure([], int(self.config.time_limit)))
         self.plot = self.plot_window.hold(plot, PLOT_ASPECTS)
@@ -123,6 +127,23 @@ class LastMomentView(View):
         stage.info.text = episode_text(episode)
         stage.show_lamps(limit, episode.remaining)
 
+    def export_table(self) -> Table:
+        """The plot's curves: each agent's learned P(jump in A) per remaining time (its
+        seeds' greedy choices, averaged) beside the exact answer."""
+        limit, gamma = int(self.config.time_limit), float(self.config.gamma)
+        rows = []
+        for variant in self.variants():
+            tables = [table for _, table in self.tables(variant.label)]
+            learned = learned_p_jump(tables, variant.time_aware, limit) if tables else None
+            exact = exact_p_jump(variant, limit, gamma)
+            learned_at = [None] * limit if learned is None else list(learned)
+            rows += [
+                (variant.label, len(tables), tau, learned_at[tau - 1], exact[tau - 1])
+                for tau in range(1, limit + 1)
+            ]
+        columns = ("agent", "seeds", "remaining_time", "learned_p_jump", "exact_p_jump")
+        return Table.of(columns, rows)
+
     # -- visibility and camera ---------------------------------------------------------------
 
     def on_visibility(self, visible: bool) -> None:
@@ -133,8 +154,13 @@ class LastMomentView(View):
             self._aim()
 
     def _aim(self) -> None:
-        count = max(1, len(self.stages) or len(self.variants()))
-        depth = (count - 1) * LANE_SPACING
-        centre = (PLATFORM_B_X / 2 - 0.4, -depth / 2 - 0.6, -0.3)
-        distance = 4.6 + 0.55 * depth
-        self.session.look_at(centre, (centre[0], centre[1] - 0.6 * distance, 0.8 * distance))
+        self.session.frame(framed_shot(self.stages.values(), VIEW_ANGLE, self.covers()))
+
+    def _refit(self) -> None:
+        if self.visible:
+            self.session.reframe(framed_shot(self.stages.values(), VIEW_ANGLE, self.covers()))
+
+    def covers(self) -> tuple:
+        if self.plot_window is None or not self.visible:
+            return ()
+        return (self.plot_window.cover(),)

@@ -20,6 +20,7 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from app.colors import VARIANT_COLORS, value_colors
+from app.exports import Table
 from app.plot_window import PlotWindow
 from app.throttle import Throttle
 from app.views import view_title
@@ -443,6 +444,19 @@ class LearningCurvesView(View):
                 self.plot.figure = self.figure()
             except Exception as error:  # a drawing bug must not take the page down
                 self.notify("Display error", f"{type(error).__name__}: {error}", error=True)
+
+    def export_table(self) -> Table:
+        """The curves' points, per run: each seed's value at each evaluation step (the plot
+        shows their mean ± standard error per agent, or per agent and buffer size)."""
+        key = self.experiment.y_key
+        runs = sorted(self.binding.runs(), key=lambda run: (run.label, run.spec.seed))
+        title = self.experiment.title
+        rows = [
+            (title, run.label, run.spec.seed, run.status, point["step"], point.get(key))
+            for run in runs
+            for point in sorted(list(run.curve), key=lambda point: point["step"])
+        ]
+        return Table.of(("experiment", "curve", "seed", "status", "step", key), rows)
 
     def close(self) -> None:
         super().close()

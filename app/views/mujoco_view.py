@@ -24,6 +24,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from app.colors import VARIANT_COLORS
+from app.exports import Table
+from app.framing import Label as FramedLabel
+from app.framing import Shot, box, direction
 from app.mujoco_viser import MujocoScene
 from app.playback.player import PolicyPlayer
 from app.playback.playing_copy import PlayingCopy
@@ -46,17 +49,6 @@ def mix(a: Sequence[float], b: Sequence[float], amount: float) -> tuple[int, int
 def metres(x: float, digits: int = 1) -> str:
     """A distance for a label, never "-0.0 m"."""
     return f"{round(float(x), digits) + 0.0:.{digits}f} m"
-
-
-def orbit(
-    target: Sequence[float], distance: float, elevation: float, azimuth: float = 0.0
-) -> tuple[np.ndarray, np.ndarray]:
-    """(target, position) of a camera `distance` away, `elevation` degrees above the ground,
-    turned `azimuth` degrees from looking along +y (the side view of a hopper)."""
-    el, az = np.radians(elevation), np.radians(azimuth)
-    direction = np.array([np.sin(az) * np.cos(el), -np.cos(az) * np.cos(el), np.sin(el)])
-    target = np.asarray(target, dtype=float)
-    return target, target + distance * direction
 
 
 def variant_color(label: str) -> tuple[int, int, int]:
@@ -140,6 +132,9 @@ class Lane:
                 anchor=label_anchor,  # type: ignore[arg-type]
             )
         )
+        self.offset = np.asarray(offset, dtype=float)
+        self.label_position = np.asarray(label_position, dtype=float)
+        self.label_anchor = label_anchor
         self.follow_x = 0.0
         self._marks_from: int | None = None
         self._floor_centre = 0.0
@@ -154,10 +149,28 @@ class Lane:
         self.scenes.append(scene)
         return scene
 
+    @property
+    def text(self) -> str:
+        return self._text
+
     def set_text(self, text: str) -> None:
         if text != self._text:
             self._text = text
             self.label.text = text
+
+    def framed_marks(self, low: float, high: float) -> list[FramedLabel]:
+        """The distance marks under the floor's near edge, at `low` and `high` along x."""
+        if self.marks is None:
+            return []
+        edge = -self.floor_width / 2
+        return [
+            FramedLabel(np.add(self.offset, (x, edge, 0.0)), "10 m", "top-center", 0.7)
+            for x in (low, high)
+        ]
+
+    def framed_label(self) -> FramedLabel:
+        """The lane's label as the camera must keep it in sight (world coordinates)."""
+        return FramedLabel(self.offset + self.label_position, self._text, self.label_anchor)
 
     # -- following the copy along x (a treadmill per lane) ---------------------------------------
 
@@ -184,10 +197,14 @@ class Lane:
             return
         self._marks_from = first
         y = -self.floor_width / 2
+        low, high = self.floor_span
         for i, mark in enumerate(self.marks):
             distance = (first + i) * MARK_SPACING
             mark.position = (distance, y, 0.0)
             mark.text = f"{distance:g} m"
+            # a mark past the floor's end would float beside nothing (and out of the frame)
+            on_floor = self._floor_centre + low <= distance <= self._floor_centre + high
+            self.set_shown(mark, on_floor)
 
     # -- life cycle -----------------------------------------------------------------------------
 
@@ -230,6 +247,13 @@ class MujocoView(View):
     label_position: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 1.8)
     label_stagger: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 0.0)  # lane i: i times
     label_anchor: ClassVar[str] = "bottom-center"
+    # the camera: seen from this elevation and azimuth (degrees), each lane's `lane_box` in
+    # sight (lane coordinates: the copy starts at the origin)
+    view_angle: ClassVar[tuple[float, float]] = (25.0, 0.0)
+    lane_box: ClassVar[tuple[tuple[float, float, float], tuple[float, float, float]]] = (
+        (-1.0, -0.6, 0.0),
+        (1.0, 0.6, 1.6),
+    )
     restart_delay: ClassVar[float] = 0.5  # real seconds a final pose stays before the restart
     sync_restarts: ClassVar[bool] = False
     keep_seconds: ClassVar[float] = 0.0  # how much of each episode's end is kept for replays
@@ -254,9 +278,13 @@ class MujocoView(View):
         """Lines under the variant's name on its label."""
         return []
 
-    def camera(self) -> tuple[Sequence[float], Sequence[float]]:
-        """(target, position) of the camera for the current lanes."""
-        return orbit(self.lane_centre() + np.array([0.0, 0.0, 0.6]), 5.0, 25.0)
+    def shown_box(self) -> tuple[Sequence[float], Sequence[float]]:
+        """What the camera shows of each lane (the class's `lane_box` unless it grows)."""
+        return self.lane_box
+
+    def extra_labels(self, lane: Lane) -> list[FramedLabel]:
+        """The view's own labels of `lane` the camera must keep in sight."""
+        return []
 
     def on_step(self, lane: Lane, reward: float, terminated: bool, truncated: bool, info) -> None:
         """After each step of `lane`'s copy (the player's thread: keep it cheap)."""
@@ -284,6 +312,7 @@ class MujocoView(View):
         self.lanes: list[Lane] = []
         self.playing_seeds: dict[str, int] = {}  # copy label -> the seed of the run it plays
         self._layout: tuple | None = None
+        self._framed_text = 0  # the labels' size the camera was last fitted to
         self.build_controls()
 
     def _apply_speed(self) -> None:
@@ -291,10 +320,6 @@ class MujocoView(View):
         low, high = self.speed_range
         if isinstance(value, int | float) and self.player is not None:
             self.player.set_speed(min(max(float(value), low), high))
-
-    def lane_centre(self) -> np.ndarray:
-        count = max(1, len(self.lanes))
-        return np.asarray(self.lane_step, dtype=float) * (count - 1) / 2
 
     def on_settings(self) -> None:
         variants = self.variants()
@@ -373,12 +398,29 @@ class MujocoView(View):
         self.on_frame(elapsed)
 
     def _overlay(self) -> None:
+        compact = self.session.portrait()  # a phone: the panel's note says the rest
         for lane in self.lanes:
-            lane.set_text("\n".join([self.title_line(lane.copy), *self.status_lines(lane.copy)]))
+            lines = self.label_lines(lane.copy)
+            lane.set_text(
+                "\n".join(lines[:1] if compact else [*lines, *self.status_lines(lane.copy)])
+            )
         note = "*playing:* " + "; ".join(self.title_line(lane.copy) for lane in self.lanes)
         if note != self.playing_note.content:
             self.playing_note.content = note
         self.on_overlay()
+        if self.visible:
+            self._reframe_if_labels_changed()
+
+    def label_lines(self, copy: PlayingCopy) -> list[str]:
+        """The first lines of a lane's label: what `title_line` says, in short lines (a
+        label's width costs the scene's size)."""
+        if copy.untrained:
+            return [f"{copy.label}:", self.waiting_text(copy.label)]
+        seed = self.playing_seeds.get(copy.label)
+        lines = [copy.label if seed is None else f"{copy.label} (seed {seed})"]
+        lines.append(f"policy after {copy.policy_step:,} steps")
+        stand_in = self.stand_ins.get(copy.label)
+        return lines if stand_in is None else [*lines, f"({stand_in.short()})"]
 
     def title_line(self, copy: PlayingCopy) -> str:
         if copy.untrained:
@@ -407,9 +449,36 @@ class MujocoView(View):
     def redraw(self) -> None:
         self._offer_snapshots()
 
+    def shot(self) -> Shot:
+        """Every lane's box and labels, seen from `view_angle`."""
+        low, high = (np.asarray(corner, dtype=float) for corner in self.shown_box())
+        lanes = self.lanes
+        offsets = [lane.offset for lane in lanes] or [np.zeros(3)]
+        points = np.concatenate([box(low + offset, high + offset) for offset in offsets])
+        labels = [
+            label for lane in lanes for label in (lane.framed_label(), *self.extra_labels(lane))
+        ]
+        return Shot(points, direction(*self.view_angle), tuple(labels), self.covers())
+
+    def covers(self) -> tuple:
+        """Panels of the view's over the canvas (its plot window) the camera keeps clear of."""
+        return ()
+
     def aim(self) -> None:
-        target, position = self.camera()
-        self.session.look_at(target, position)
+        self._framed_text = self._label_text_size()
+        self.session.frame(self.shot())
+
+    def _label_text_size(self) -> int:
+        """The longest line and the lines of the lanes' labels, together (what their size
+        on the screen grows with)."""
+        lines = [lane.text.split("\n") for lane in self.lanes]
+        return max((max(map(len, text)) + 4 * len(text) for text in lines), default=0)
+
+    def _reframe_if_labels_changed(self) -> None:
+        size = self._label_text_size()
+        if abs(size - self._framed_text) > 3:  # not for each digit of a step count
+            self._framed_text = size
+            self.session.reframe(self.shot())
 
     def on_visibility(self, visible: bool) -> None:
         with self.lock:
@@ -419,6 +488,27 @@ class MujocoView(View):
                 self.player.set_playing(visible)
         if visible and self.lanes:
             self.aim()
+
+    def export_table(self) -> Table:
+        """Each lane: its agent, the run's seed and the policy's training steps, its current
+        episode and how its last one ended (x and the targets reached where the task reports
+        them)."""
+        rows = []
+        for lane in list(self.lanes):
+            copy, end = lane.copy, lane.copy.last_end
+            last: tuple = (None,) * 5
+            if end is not None:
+                how = "terminated" if end.terminated else "time limit"
+                info = end.info
+                last = (end.steps, how, end.episode_return, info.get("x_position"))
+                last += (info.get("targets_reached"),)
+            seed, info = self.playing_seeds.get(copy.label), copy.info
+            now = (copy.policy_step, copy.time_limit, copy.episodes, copy.step)
+            now += (info.get("x_position"), info.get("targets_reached"))
+            rows.append((copy.label, seed, *now, *last))
+        columns = ("agent", "seed", "policy_step", "time_limit", "episodes", "step", "x", "targets")
+        ended = ("last_steps", "last_ended_by", "last_return", "last_final_x", "last_targets")
+        return Table.of(columns + ended, rows)
 
     def close(self) -> None:
         super().close()

@@ -12,11 +12,10 @@ Each lane follows its hopper and counts its steps; a fall is announced before th
 
 from __future__ import annotations
 
-import numpy as np
-
+from app.exports import Table
 from app.playback.playing_copy import PlayingCopy
 from app.views import view_title
-from app.views.mujoco_view import Lane, MujocoView, metres, orbit
+from app.views.mujoco_view import Lane, MujocoView, metres
 from tl_core.time_limits import PEB, STANDARD
 
 
@@ -30,6 +29,8 @@ class PEBLocomotionView(MujocoView):
     floor = (-12.0, 12.0)
     label_position = (0.0, 0.0, 1.7)
     label_stagger = (0.0, 0.0, 0.5)
+    view_angle = (22.0, 25.0)
+    lane_box = ((-1.5, -0.6, 0.0), (2.0, 0.6, 1.7))  # around the followed copy
     restart_delay = 1.5
 
     def play_time_limit(self) -> int:
@@ -61,8 +62,11 @@ class PEBLocomotionView(MujocoView):
             lines.append(f"last episode {last}; falls: {falls}")
         return lines
 
-    def camera(self):
-        return orbit(self.lane_centre() + np.array([0.3, 0.0, 0.7]), 4.3, 22.0, 25.0)
+    def export_table(self) -> Table:
+        """The lanes (`MujocoView.export_table`) and the falls seen in this browser."""
+        lanes = super().export_table()
+        falls = {lane.copy.label: self.falls.get(lane.copy.index, 0) for lane in list(self.lanes)}
+        return Table.of((*lanes.columns, "falls"), [(*r, falls.get(r[0])) for r in lanes.rows])
 
 
 class PEBHopperView(PEBLocomotionView):

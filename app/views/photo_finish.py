@@ -16,17 +16,18 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from app.framing import Label as FramedLabel
 from app.mujoco_viser import MujocoScene
 from app.playback.playing_copy import PlayingCopy
 from app.views import view_title
-from app.views.mujoco_view import Lane, MujocoView, metres, mix, orbit, paint
+from app.views.mujoco_view import Lane, MujocoView, metres, mix, paint
 from tl_core.time_limits import STANDARD, TIME_AWARE
 
 GHOST_OPACITY = 0.3
 REPLAY_SECONDS = 1.0
 REPLAY_SPEED = 0.2
 BAR_START, BAR_LENGTH, BAR_Y = 0.0, 4.0, -0.42  # the countdown bar along the lane's near edge
-MIN_REACH = 4.0  # metres of track framed at least
+MIN_REACH = 8.0  # metres of track framed at least (a finish further on widens the frame)
 
 
 @dataclass
@@ -48,7 +49,8 @@ class PhotoFinishView(MujocoView):
     default_compare = True
     time_limit_range = (100, 1000)
     include_static = False
-    floor = (-2.0, 12.0)
+    floor = (-1.0, 8.0)
+    view_angle = (38.0, 0.0)
     label_position = (-0.7, 0.0, 0.35)
     label_anchor = "center-right"
     sync_restarts = True
@@ -134,13 +136,18 @@ class PhotoFinishView(MujocoView):
         fell = end is not None and end.terminated and end.steps < copy.time_limit
         note = f" (fell at step {end.steps})" if fell and end is not None else ""
         markers.ghost_label.position = (x, 0.0, z + 0.4)
-        markers.ghost_label.text = f"last finish: {metres(x, 2)}{note}"
+        compact = self.session.portrait()  # a phone's narrow canvas
+        markers.ghost_label.text = (
+            f"{metres(x, 2)}{' (fell)' if note else ''}"
+            if compact
+            else f"last finish: {metres(x, 2)}{note}"
+        )
         lane.set_shown(markers.ghost, True)
         lane.set_shown(markers.ghost_label, True)
         if x + 1.0 > self.reach + 0.5:
             self.reach = x + 1.0
-            if self.visible:
-                self.aim()
+        if self.visible:
+            self.session.reframe(self.shot())  # the ghost's label came into sight
 
     def on_frame(self, elapsed: float) -> None:
         for lane in self.lanes:
@@ -162,8 +169,18 @@ class PhotoFinishView(MujocoView):
             return [f"replay of the last second, {REPLAY_SPEED:g}× real time"]
         return [f"T = {copy.time_limit}, step {copy.step}"]
 
-    def camera(self):
-        left = self.label_position[0] - 1.5  # the lanes' labels stand left of the start
-        width = self.reach - left
-        centre = self.lane_centre() + np.array([(left + self.reach) / 2, 0.0, 0.5])
-        return orbit(centre, 0.55 * width + 1.0, 38.0)
+    def shown_box(self):
+        return (self.floor[0], -0.6, 0.0), (max(self.reach, self.floor[1]), 0.6, 1.4)
+
+    def extra_labels(self, lane: Lane) -> list[FramedLabel]:
+        markers = self.markers[lane.copy.index]
+        bar = (BAR_START - 0.1, BAR_Y, 0.0)
+        (low, _, _), (high, _, _) = self.shown_box()
+        labels = [
+            FramedLabel(np.add(lane.offset, bar), "300 steps left", "center-right", 0.8),
+            *lane.framed_marks(low, high),
+        ]
+        if markers.ghost_label.visible:
+            position = lane.offset + np.asarray(markers.ghost_label.position)
+            labels.append(FramedLabel(position, markers.ghost_label.text, "bottom-center", 0.8))
+        return labels

@@ -15,6 +15,7 @@ import threading
 import time
 from typing import Any, ClassVar
 
+from app.exports import ExportPanel, Table
 from app.views import view_title
 from tl_core.cli.probe import overrides_text
 from tl_core.probe import answers as a
@@ -192,6 +193,7 @@ class ProbeResultsView:
             )
             self.status = self.gui.add_markdown("")
             self.gui.add_markdown(f"Probe your own code:\n\n`{COMMAND}`")
+            self.exports = ExportPanel(self)
         self.panel = self.gui.add_panel(visible=False)
         with self.panel.add_tab("Probe results (tl probe)"):
             self.table = self.gui.add_html("")
@@ -225,6 +227,30 @@ class ProbeResultsView:
 
     def current_settings(self) -> dict[str, Any]:
         return {}
+
+    def export_table(self) -> Table:
+        """The table's rows: the exact values of each treatment, then each result with its
+        verdict and its values on the constant probe (first and last step, per limit)."""
+        rows: list[tuple] = []
+        for name, label in TREATMENTS.items():
+            exact = [exact_answers(run, GAMMA)[name].to_json() for run in CONSTANT_RUNS]
+            values = [v for answer in exact for v in (answer["first_step"], answer["last_step"])]
+            rows.append((f"exact: {label}", "", "exact", None, None, None, None, *values))
+        for row in newest_per_setting(self.store.probe_results(), self.shipped_order):
+            result = row["result"]
+            values = []
+            for run in CONSTANT_RUNS:
+                measured = result["evidence"].get(run.name, {}).get("measured") or {}
+                values.append(measured.get("first_step", {}).get("mean"))
+                values.append(measured.get("last_step", {}).get("mean"))
+            origin = "shipped" if row["shipped"] else "measured"
+            when = time.strftime("%Y-%m-%dT%H:%M:%S", time.localtime(row["created"]))
+            which = (result["target"], overrides_text(result), origin, when)
+            verdict = (result["verdict"], result["bootstraps_at_truncation"], result["time_aware"])
+            rows.append((*which, *verdict, *values))
+        steps = [f"T{run.time_limit}_{at}" for run in CONSTANT_RUNS for at in ("first", "last")]
+        columns = ("target", "settings", "origin", "created", "verdict", "bootstraps", "time_aware")
+        return Table.of((*columns, *steps), rows)
 
     def close(self) -> None:
         """Nothing runs in the background."""

@@ -16,9 +16,11 @@ from typing import Any
 
 import numpy as np
 
+from app.exports import Table
+from app.framing import framed_shot
 from app.plot_window import PlotWindow
 from app.plots.queue_heatmaps import heatmap_figure
-from app.scenes.queue_road import EXIT_X, Road
+from app.scenes.queue_road import Road
 from app.throttle import Throttle
 from app.views import view_title
 from app.views.base import View
@@ -29,6 +31,7 @@ LEARNERS = {"Tabular Q-learning": "queue-of-cars-tabular", "PPO (Fig. 2)": "queu
 DEFAULT_LEARNER = "Tabular Q-learning"
 
 STEP_SECONDS = 0.6
+VIEW_ANGLE = (60.0, 0.0)  # the camera's elevation and azimuth, degrees
 FRAME_SECONDS = 0.05
 FIGURE_SECONDS = 0.5  # plots are resent at most twice a second
 ROAD_SPACING = 3.4  # between the variants' roads, along y
@@ -60,6 +63,7 @@ class QueueOfCarsView(View):
         limit = int(self.config.time_limit)
         p, hopeless = optimum_p_dangerous(limit, float(self.config.gamma))
         self.plot_window = PlotWindow(gui, "P(dangerous)")
+        self.plot_window.on_resize = self._refit
         with self.plot_window.tab:
             plot = gui.add_plotly(heatmap_figure([("Optimum", p)], hopeless, limit))
         self.plot = self.plot_window.hold(plot, PLOT_ASPECTS)
@@ -181,11 +185,38 @@ class QueueOfCarsView(View):
             self._aim()
 
     def _aim(self) -> None:
-        count = max(1, len(self.roads) or len(self.variants()))
-        depth = (count - 1) * ROAD_SPACING
-        centre = (EXIT_X / 2 - 0.3, -depth / 2 + 0.1, -0.3)
-        distance = 7.2 + 0.7 * depth
-        self.session.look_at(centre, (centre[0], centre[1] - 0.5 * distance, 0.85 * distance))
+        self.session.frame(framed_shot(self.roads.values(), VIEW_ANGLE, self.covers()))
+
+    def _refit(self) -> None:
+        if self.visible:
+            self.session.reframe(framed_shot(self.roads.values(), VIEW_ANGLE, self.covers()))
+
+    def covers(self) -> tuple:
+        if self.plot_window is None or not self.visible:
+            return ()
+        return (self.plot_window.cover(),)
+
+    def export_table(self) -> Table:
+        """The heat maps' cells: P(dangerous) per slot and remaining time of each agent
+        (averaged over its seeds) and of the optimum, and whether both actions are worth the
+        same there (the × cells: the exit is out of reach)."""
+        limit, gamma = int(self.config.time_limit), float(self.config.gamma)
+        optimum, hopeless = optimum_p_dangerous(limit, gamma)
+        learner = "PPO" if self.preset.endswith("ppo") else "Q-learning"
+        panels = [
+            (label, learner, len(runs), np.mean([p for _, p in runs], axis=0) if runs else None)
+            for label, runs in self.per_seed.items()
+        ]
+        panels.append(("Optimum", "backward induction", None, optimum))
+        cells = [(tau, slot) for tau in range(1, limit + 1) for slot in range(optimum.shape[1])]
+        rows = [
+            (panel, how, seeds, tau, slot, None if p is None else p[tau - 1, slot], equal)
+            for panel, how, seeds, p in panels
+            for tau, slot in cells
+            for equal in [bool(hopeless[tau - 1, slot])]
+        ]
+        columns = ("panel", "learner", "seeds", "remaining_time", "slot", "p_dangerous")
+        return Table.of((*columns, "both_equal"), rows)
 
     def close(self) -> None:
         self._send_figure.cancel()

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from app.exports import Table
+from app.framing import framed_shot
 from app.scenes.two_goal_grid import GridDrawing
 from app.views import view_title
 from app.views.base import View
@@ -21,6 +23,7 @@ from tl_core.time_limits import Switches, remaining_steps
 
 GRID_GAP = 1.5
 STEP_SECONDS = 0.6
+VIEW_ANGLE = (58.0, 0.0)  # the camera's elevation and azimuth, degrees
 
 
 class TwoGoalView(View):
@@ -121,8 +124,35 @@ class TwoGoalView(View):
             self._aim()
 
     def _aim(self) -> None:
-        rows, cols = self.model.grid_shape
-        width = len(self.grids or self.variants()) * (cols + GRID_GAP) - GRID_GAP
-        centre = ((width - 1) / 2, -(rows - 1) / 2, 0.0)
-        distance = 2.0 + width * 0.75
-        self.session.look_at(centre, (centre[0], centre[1] - 0.55 * distance, 0.9 * distance))
+        self.session.frame(framed_shot(self.grids.values(), VIEW_ANGLE))
+
+    def export_table(self) -> Table:
+        """Each grid's cells as drawn: the seed-averaged greedy value and action (none in a
+        goal), and the exact value beside them; the time-aware grid at the remaining time
+        shown."""
+        limit, gamma = int(self.config.time_limit), float(self.config.gamma)
+        tau = int(min(self.remaining.value, limit))
+        model, (_, cols) = self.model, self.model.grid_shape
+        rows = []
+        for switches in self.grids:
+            q, exact = self.tables(switches.label), exact_q(switches, limit, gamma)
+            if switches.time_aware:
+                q, exact = (None if q is None else q[tau]), exact[tau]
+            seeds = len(self.snapshots(switches.label))
+            for state in range(model.n_states):
+                learned = q is not None and not model.terminal[state]
+                rows.append(
+                    (
+                        switches.label,
+                        seeds,
+                        tau if switches.time_aware else None,
+                        state,
+                        *divmod(state, cols),
+                        bool(model.terminal[state]),
+                        q[state].max() if learned else None,
+                        model.action_names[q[state].argmax()] if learned else None,
+                        None if model.terminal[state] else exact[state].max(),
+                    )
+                )
+        columns = ("agent", "seeds", "remaining_time", "cell", "row", "column", "goal")
+        return Table.of((*columns, "value", "greedy_action", "exact_value"), rows)
