@@ -29,6 +29,7 @@ EXPECTED_ORDER = [
     "timeouts-and-experience-replay",
     "why-time-unaware-agents-often-do-fine",
     "check-your-own-code",
+    "pitfalls-in-your-own-loop",
     "summary",
 ]
 

@@ -666,3 +666,87 @@ def probe_time_aware_last_value() -> float:
     from tl_core.probe.answers import TIME_AWARE
 
     return _constant_probe_answer(1, TIME_AWARE).last.low
+
+
+# -- the lesson "Pitfalls in your own loop": TD(0) on the last-state probe, T=5, gamma=0.9 ----
+
+PITFALL_LIMIT, PITFALL_GAMMA = 5, 0.9
+
+
+def _last_state_values(at_truncation: str):
+    import numpy as np
+
+    from tl_core.envs.probe_last_state import probe_last_state_model
+    from tl_core.exact import time_unaware_lambda_values
+
+    model = probe_last_state_model()
+    actions = model.transitions.shape[1]
+    behaviour = np.full((model.transitions.shape[0], actions), 1.0 / actions)
+    return time_unaware_lambda_values(
+        model, behaviour, PITFALL_LIMIT, PITFALL_GAMMA, 0.0, at_truncation
+    )
+
+
+@claim("pitfalls: the last-state probe's time limit", fmt="{:d}")
+def pitfall_time_limit() -> float:
+    return PITFALL_LIMIT
+
+
+@claim("pitfalls: V(B) bootstrapping from the true last observation, r/(1-gamma)", fmt="{:.3f}")
+def pitfall_bootstrap_value_b() -> float:
+    return float(_last_state_values("bootstrap")[1])
+
+
+@claim("pitfalls: V(A) bootstrapping from the true last observation", fmt="{:.3f}")
+def pitfall_bootstrap_value_a() -> float:
+    return float(_last_state_values("bootstrap")[0])
+
+
+@claim("pitfalls: V(B) taking time-outs for terminations (TD(0))", fmt="{:.3f}")
+def pitfall_stop_value_b() -> float:
+    return float(_last_state_values("stop")[1])
+
+
+@claim("pitfalls: V(B) bootstrapping from the next episode's first observation", fmt="{:.3f}")
+def pitfall_reset_value_b() -> float:
+    return float(_last_state_values("reset")[1])
+
+
+@claim("pitfalls: the discount of the last-state probe's learners")
+def pitfall_gamma() -> float:
+    return PITFALL_GAMMA
+
+
+@claim("pitfalls: the last-state probe's reward in A, its first state")
+def pitfall_first_reward() -> float:
+    from tl_core.envs.probe_last_state import FIRST_REWARD
+
+    return FIRST_REWARD
+
+
+@claim("pitfalls: the last-state probe's reward in B, each step")
+def pitfall_reward() -> float:
+    from tl_core.envs.probe_constant import PROBE_REWARD
+
+    return PROBE_REWARD
+
+
+@claim("pitfalls: the reward of Gymnasium's NEXT_STEP reset step (measured)")
+def pitfall_reset_step_reward() -> float:
+    import gymnasium as gym
+    import numpy as np
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    import tl_core.envs  # noqa: F401  (registers the probes)
+
+    env = SyncVectorEnv(
+        [lambda: gym.make("tl/ProbeLastState-v0", max_episode_steps=1)],
+        autoreset_mode=AutoresetMode.NEXT_STEP,
+    )
+    env.reset(seed=0)
+    env.step(np.zeros(1, dtype=np.int64))  # the episode's only step: a time-out
+    _, rewards, terminated, truncated, _ = env.step(np.zeros(1, dtype=np.int64))  # the reset
+    env.close()
+    if terminated[0] or truncated[0]:
+        raise RuntimeError("Gymnasium's reset step set a flag")
+    return float(rewards[0])
