@@ -2,8 +2,8 @@
 
 `frame(shot)` aims the camera so the shot fills the canvas's free part. When the browser
 reports a new canvas size (or field of view), the camera is fitted again, unless the user
-has moved it since
-(orbiting, panning or zooming): their camera is theirs until the view frames a new shot.
+has moved it since (orbiting, panning or zooming): their camera is theirs until the view
+frames a new shot.
 """
 
 from __future__ import annotations
