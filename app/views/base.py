@@ -507,6 +507,12 @@ class View:
             return "no runs for these settings: press Train"
         return "training…"
 
+    def covers(self) -> tuple:
+        """Panels over the canvas the camera keeps clear of: the view's plot window."""
+        if self.plot_window is None or not self.visible:
+            return ()
+        return (self.plot_window.cover(),)
+
     def export_table(self) -> Table:
         """The view's data for the Export folder (`app.exports`); views give what they draw.
         Here: the runs shown, one row each."""

@@ -135,8 +135,3 @@ class InvertedPendulumView(MujocoView):
     def status_lines(self, copy: PlayingCopy) -> list[str]:
         values = self.values.get(copy.index) or [float("nan")]
         return [f"step {copy.step} / {copy.time_limit}, V(s_t) = {values[-1]:.1f}"]
-
-    def covers(self) -> tuple:
-        if self.plot_window is None or not self.visible:
-            return ()
-        return (self.plot_window.cover(),)

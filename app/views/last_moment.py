@@ -159,8 +159,3 @@ class LastMomentView(View):
     def _refit(self) -> None:
         if self.visible:
             self.session.reframe(framed_shot(self.stages.values(), VIEW_ANGLE, self.covers()))
-
-    def covers(self) -> tuple:
-        if self.plot_window is None or not self.visible:
-            return ()
-        return (self.plot_window.cover(),)

@@ -460,10 +460,6 @@ class MujocoView(View):
         ]
         return Shot(points, direction(*self.view_angle), tuple(labels), self.covers())
 
-    def covers(self) -> tuple:
-        """Panels of the view's over the canvas (its plot window) the camera keeps clear of."""
-        return ()
-
     def aim(self) -> None:
         self._framed_text = self._label_text_size()
         self.session.frame(self.shot())

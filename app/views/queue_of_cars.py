@@ -191,11 +191,6 @@ class QueueOfCarsView(View):
         if self.visible:
             self.session.reframe(framed_shot(self.roads.values(), VIEW_ANGLE, self.covers()))
 
-    def covers(self) -> tuple:
-        if self.plot_window is None or not self.visible:
-            return ()
-        return (self.plot_window.cover(),)
-
     def export_table(self) -> Table:
         """The heat maps' cells: P(dangerous) per slot and remaining time of each agent
         (averaged over its seeds) and of the optimum, and whether both actions are worth the

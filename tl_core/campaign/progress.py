@@ -187,12 +187,7 @@ def unpack(store, items: Sequence[VariantState], folder: Path) -> list[str]:
     from tl_core.runs.store import this_process
 
     said = []
-    for item in items:
-        if item.state not in ("missing", "stale"):
-            continue
-        progress = _read(progress_path(folder, item))
-        if progress is None:
-            continue
+    for item, progress in _unwritten_progress(items, folder):
         specs = {spec.key: spec for spec in item.specs}
         added = unknown = 0
         for entry in progress["runs"]:
@@ -240,18 +235,22 @@ def _store_is_behind(store, spec, step: int, status: str) -> bool:
 def packed(items: Sequence[VariantState], folder: Path) -> dict[str, Packed]:
     """What the folder holds of each unwritten variant of `items`, by label."""
     found = {}
-    for item in items:
-        if item.state not in ("missing", "stale"):
-            continue
-        progress = _read(progress_path(folder, item))
-        if progress is None:
-            continue
+    for item, progress in _unwritten_progress(items, folder):
         keys = {spec.key for spec in item.specs}
         entries = [entry for entry in progress["runs"] if entry["run_key"] in keys]
         if entries:
             summary = _summary(item, entries)
             found[summary.label] = summary
     return found
+
+
+def _unwritten_progress(items: Sequence[VariantState], folder: Path):
+    """(variant, what the folder holds of it) for each unwritten variant it holds."""
+    for item in items:
+        if item.state in ("missing", "stale"):
+            progress = _read(progress_path(folder, item))
+            if progress is not None:
+                yield item, progress
 
 
 def _summary(item: VariantState, entries: list[dict[str, Any]]) -> Packed:
