@@ -53,8 +53,12 @@ class CameraFitter:
 
     def reframe(self, shot: Shot) -> None:
         """The view's content changed (it grew, a label got longer): fit the camera to the
-        new shot, unless the user has moved it."""
+        new shot, unless the user has moved it or the camera frames it already (`Shot.near`
+        the shot it was fitted to: a fit is the costliest thing a frame may do, and each
+        browser of a class does it at every episode's end)."""
         with self._lock:
+            if self.shot is not None and self.aimed is not None and shot.near(self.shot):
+                return
             self.shot = shot
             if not self.user_moved:
                 self._aim()

@@ -12,6 +12,7 @@ from tl_core.cli import main as core_cli
 from tl_core.cli.common import UsageError
 
 LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+SWITCH_INTERVAL = 0.0005  # seconds a thread holds the interpreter before it lets another run
 
 
 def add_serve(commands, parser_class) -> None:
@@ -63,6 +64,11 @@ def cmd_serve(args: argparse.Namespace, emit) -> int:
             "limits what each browser may start",
             file=sys.stderr,
         )
+    # Two threads take turns at the interpreter's lock all the time: the players' clock and the
+    # event loop that sends every frame to every browser. At the default 5 ms turns, a send
+    # that gave the lock up waits for the clock's turn to end: a classroom's frames then
+    # queue behind each other. Shorter turns keep both moving.
+    sys.setswitchinterval(SWITCH_INTERVAL)
     try:
         dashboard = Dashboard(
             host=args.host,

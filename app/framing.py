@@ -35,6 +35,7 @@ PHONE_ASPECT = 1.5  # a canvas this much taller than wide is taken for a phone's
 # its size in device pixels (a docked desktop canvas is rarely so narrow)
 SHEET_FRACTION = 0.6  # of the canvas's height, at most, under that sheet
 MARGIN = 0.04  # of the free rectangle's size, on each side
+NEAR_METRES = 0.25  # a shot's points this close to a framed one's: the frame still holds it
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,31 @@ class Shot:
         if not len(points) and not self.labels:
             raise ValueError("a shot needs points or labels to show")
         object.__setattr__(self, "points", points)
+
+    def near(self, other: Shot, metres: float = NEAR_METRES) -> bool:
+        """Whether a camera fitted to `other` frames this shot as well: the same direction,
+        covers and labels' texts (within a character a line) and anchors, and no point or
+        label further than `metres` from where it was."""
+        if (
+            self.points.shape != other.points.shape
+            or len(self.labels) != len(other.labels)
+            or tuple(self.covers) != tuple(other.covers)
+            or not np.allclose(self.direction, other.direction)
+        ):
+            return False
+        if len(self.points) and np.abs(self.points - other.points).max() > metres:
+            return False
+        for mine, theirs in zip(self.labels, other.labels, strict=True):
+            if mine.anchor != theirs.anchor or mine.scale != theirs.scale:
+                return False
+            lines, old = mine.text.split("\n"), theirs.text.split("\n")
+            if len(lines) != len(old) or any(
+                abs(len(a) - len(b)) > 1 for a, b in zip(lines, old, strict=True)
+            ):
+                return False
+            if np.abs(np.subtract(mine.position, theirs.position)).max() > metres:
+                return False
+        return True
 
 
 @dataclass(frozen=True)

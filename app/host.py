@@ -21,6 +21,7 @@ class ViewHost(Protocol):
 
     client: viser.ClientHandle
     manager: RunManager  # the runs the view binds to
+    shared: viser.ViserServer | None  # its server-level scene holds what browsers share
 
     def wait_for_shipped_runs(self, timeout: float) -> bool:
         """Wait until the shipped checkpoints are in the store (at most `timeout` seconds)."""

@@ -11,7 +11,7 @@ Viser renders in the browser (three.js), so none of this needs a GPU or a displa
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -143,6 +143,8 @@ class MujocoScene:
     offsets: Sequence[Sequence[float]] = ((0.0, 0.0, 0.0),)
     opacity: float = 1.0
     include_static: bool = True
+    # each group's colour per instance (copy-major), from the group (None: the geoms' own)
+    instance_colors: Callable[[GeomGroup], np.ndarray] | None = None
     groups: list[GeomGroup] = field(default_factory=list)
     static_handles: list[object] = field(default_factory=list)
 
@@ -179,7 +181,9 @@ class MujocoScene:
                 faces=group.faces,
                 batched_wxyzs=identity[:count],
                 batched_positions=np.zeros((count, 3)),
-                batched_colors=group.color,
+                batched_colors=(
+                    group.color if self.instance_colors is None else self.instance_colors(group)
+                ),
                 opacity=self._opacity(group.opacity),
                 lod="off",
             )

@@ -1,20 +1,22 @@
 """A few seconds of a view's 3D scene in viser's offline format (`.viser`), for a static page.
 
 viser's own `server.get_scene_serializer()` records the server-level scene only, while the
-dashboard's views draw into each browser's scene (`client.scene`). A recording here is
-therefore made on the browser's connection: it starts with the view's scene as it stands
-(every node under the view's root, rebuilt from the scene handles' current state: its
-creation message, pose and visibility, parents first), the server-level scene (the up
-direction) and the browser's camera, all at time 0; then every scene message queued to that
-browser for `seconds`, each stamped with the seconds since the start. Nodes of the other views
+dashboard's views draw into each browser's scene (`client.scene`) as well as into the
+server-level one (the layers a stage's browsers share, `app.playback.stage_layer`). A
+recording here is therefore made on the browser's connection and on the server's: it starts
+with the view's scene as it stands (every node under the view's root, rebuilt from the scene
+handles' current state: its creation message, pose and visibility, parents first), the
+server-level scene (the up direction, the shared layers) and the browser's camera, all at
+time 0; then every scene message queued to that browser or to all of them for `seconds`,
+each stamped with the seconds since the start. Nodes of the other views
 (hidden in the same scene) and GUI messages are left out.
 
 The file is what viser's serializer writes, so the static client that `viser-build-client`
 builds plays it, opened with `?playbackPath=<file>` (see the README). `read_recording` reads
 one back (its header and timed messages) to check what it holds.
 
-This reaches into viser 1.1.1's internals, named here once: a connection's `_record_lock`
-and `_record_handles` (where `get_scene_serializer` registers its serializer on the server),
+This reaches into viser 1.1.1's internals, named here once: a connection's and the server's
+`_record_lock` and `_record_handles` (where `get_scene_serializer` registers its serializer),
 the scene API's `_handle_from_node_name`, `_owner_id` and lifecycle lock, and a scene node
 handle's `_impl` state.
 """
@@ -76,21 +78,32 @@ class TimedSerializer(StateSerializer):
     """viser's serializer, each message stamped with the seconds since `start_clock()` (0
     before it: the scene as it stood)."""
 
-    def __init__(self, handler: Any, keep: Callable[[_messages.Message], bool]) -> None:
+    def __init__(
+        self, handler: Any, keep: Callable[[_messages.Message], bool], also: Any = None
+    ) -> None:
+        """`also`: a second handler it records from (the server's, beside a browser's)."""
         super().__init__(handler, keep)
         self._started: float | None = None
+        self._also = also
+        self._lock = threading.Lock()  # two handlers' threads: one message at a time
 
     def start_clock(self) -> None:
         self._started = time.monotonic()
 
     def _insert_message(self, message: _messages.Message) -> None:
-        if self._started is not None:
-            self._time = max(self._time, time.monotonic() - self._started)
-        super()._insert_message(message)
+        with self._lock:
+            if self._started is not None:
+                self._time = max(self._time, time.monotonic() - self._started)
+            super()._insert_message(message)
 
     def finish(self, seconds: float) -> bytes:
         """The file: its duration is at least `seconds`."""
-        self._time = max(self._time, seconds)
+        if self._also is not None:
+            with self._also._record_lock:
+                if self in self._also._record_handles:
+                    self._also._record_handles.remove(self)
+        with self._lock:
+            self._time = max(self._time, seconds)
         return self.serialize()
 
 
@@ -140,15 +153,17 @@ def server_scene_messages(client: Any, root: str) -> list[_messages.Message]:
 def start_recording(client: Any, root: str) -> TimedSerializer:
     """Start recording the view whose nodes live under `root` in `client`'s scene."""
     connection = client._websock_connection
+    server = client._viser_server._websock_server
     scene = client.scene
-    serializer = TimedSerializer(connection, lambda message: keeps(message, root))
-    start = server_scene_messages(client, root) + camera_messages(client)
-    # The lifecycle lock first (node creation takes it, then the record lock), so that no
+    serializer = TimedSerializer(connection, lambda message: keeps(message, root), also=server)
+    # The lifecycle lock first (node creation takes it, then the record locks), so that no
     # node is added or removed between the snapshot and the first recorded message.
-    with scene._node_lifecycle_lock, connection._record_lock:
+    with scene._node_lifecycle_lock, connection._record_lock, server._record_lock:
+        start = server_scene_messages(client, root) + camera_messages(client)
         for message in start + node_messages(scene, root):
             serializer._insert_message(message)
         connection._record_handles.append(serializer)
+        server._record_handles.append(serializer)
         serializer.start_clock()
     return serializer
 

@@ -36,6 +36,7 @@ class Server(Protocol):
     classroom: Classroom | None
     max_active_runs: int  # runs queued or training at once, from all browsers together
     static_ready: threading.Event  # set once the shipped checkpoints are in the store
+    server: viser.ViserServer  # the browsers' server: its server-level scene is shared
 
 
 class ClientSession:
@@ -53,6 +54,7 @@ class ClientSession:
         self.host = host
         self.client = client
         self.manager = dashboard.manager
+        self.shared = dashboard.server
         self.classroom = dashboard.classroom
         self.is_teacher = self.classroom is not None and is_teacher
         self.is_student = self.classroom is not None and not is_teacher

@@ -2,20 +2,38 @@
 
 Each client speaks viser's websocket protocol (tests/viser_client.py), opens the Hopper photo
 finish and counts the frames that move it; a few real headless Chromium pages do the same
-(`--browsers`). A PPO run trains in the same store meanwhile (`tl train hopper`). For each
-number of clients it prints the pose updates per second each client received (min, median),
-the server process's CPU and the errors. The baseline is the same measure with one client.
+(`--browsers`). A PPO run trains in the same store meanwhile (`tl train hopper`).
 
-    python bench/classroom_load.py [--clients 1,10,30] [--seconds 20] [--browsers 2]
-                                   [--per-process 10]
-    python bench/classroom_load.py --clients 30 --soak 600     # a 10-minute soak
-    python bench/classroom_load.py --clients 10 --seconds 5 --browsers 1 --check   # CI's
+    python bench/classroom_load.py [--clients 1,10,30,100] [--seconds 20] [--browsers 2]
+    python bench/classroom_load.py --clients 30 --soak 600 --browsers 0 --json   # the soak
+    python bench/classroom_load.py --clients 10 --seconds 5 --browsers 1 --check # CI's
+    python bench/classroom_load.py --clients 30 --profile /tmp/profiles          # where it goes
+
+One round per number of clients, then (`--soak S`) a fresh set of `--soak-clients` clients
+every minute for S seconds. Every round and minute measures, over one common window after
+every client has its first frame and a warm-up:
+
+- `median_updates_per_s`, `min_updates_per_s`: frames that moved the scene, per client and
+  second of the window (a client that stops receiving counts low, not absent);
+- `server_cpu_percent` and `server_cpu_ms_per_client_frame`: the server process's CPU over
+  the window, in all, and per frame delivered to a client;
+- `server_rss_mib` at the window's end, and `errors` (a closed connection, no first frame);
+
+With `--latency N` (default 20; 0: none) one more client toggles the view's "Compare" box N
+times during each round of 30 clients or more and times how long the page waits for the
+scene to change (its lanes rebuilt): `latency_ms` (median, p95). The baseline is the round
+of 1 client. `--profile DIR` samples the server with py-spy over each window and writes the
+stacks (DIR/<round>.txt, py-spy's raw format) and the functions that take most of its time.
 
 The protocol clients run in processes of `--per-process` clients each, so that decoding what
-they receive is not what limits them on a small machine (the CPU of those processes is
-printed too: the machine also runs the server, the training and the browsers).
+they receive is not what limits them on a small machine (their CPU is printed too: the
+machine also runs the server, the training and the browsers).
 
-Goal: 30 clients at 40 or more updates per second each.
+Goals (2 cores, `--browsers 0`): 30 clients at 40 or more updates per second each, at most
+0.2 ms of server CPU per client-frame, a soak whose minute 10 is within 10% of minute 1 and
+whose RSS grows less than 50 MiB, no errors, 100 clients at 20 or more updates per second
+each (or the frame rate lowered evenly, and said), a toggle's change on the page within
+200 ms (median) and 500 ms (95th percentile) under 30 clients.
 """
 
 from __future__ import annotations
@@ -35,11 +53,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bench.profile_summary import top_functions  # noqa: E402
 from tests.dashboard_support import ServeProcess, choose_view, launch_chromium  # noqa: E402
 from tests.viser_client import ProtocolClient  # noqa: E402
 
 VIEW = "Hopper photo finish (Fig. 5)"
 PREFIX = "/views/photo-finish"
+READY_SECONDS = 90.0  # for every client of a round to get its first frame
+LATENCY_TIMEOUT = 5.0  # seconds a toggle may wait for the scene to change
+
+
+# -- the server, sampled ---------------------------------------------------------------------
 
 
 def cpu_seconds(pid: int) -> float:
@@ -47,38 +71,130 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-async def classroom(url: str, clients: int, seconds: float, warmup: float) -> list[dict]:
-    pupils = [ProtocolClient(url, watch=PREFIX) for _ in range(clients)]
-    await asyncio.gather(*(pupil.connect() for pupil in pupils))
+def rss_mib(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return 0.0
+
+
+class Sampler:
+    """The server's CPU seconds and RSS, sampled every `period` seconds on a thread."""
+
+    def __init__(self, pid: int, period: float = 0.2) -> None:
+        self.pid, self.period = pid, period
+        self.samples: list[tuple[float, float, float]] = []  # (monotonic, cpu s, rss MiB)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self.samples.append((time.monotonic(), cpu_seconds(self.pid), rss_mib(self.pid)))
+            except OSError:  # the server is gone: the round says so
+                return
+            self._stop.wait(self.period)
+
+    def cpu_between(self, start: float, end: float) -> float:
+        return self._at(end, 1) - self._at(start, 1)
+
+    def rss_at(self, when: float) -> float:
+        return self._at(when, 2)
+
+    def _at(self, when: float, field: int) -> float:
+        """A field at `when`, interpolated between the two samples around it."""
+        samples = list(self.samples)
+        before = [s for s in samples if s[0] <= when] or samples[:1]
+        after = [s for s in samples if s[0] >= when] or samples[-1:]
+        a, b = before[-1], after[0]
+        if b[0] == a[0]:
+            return a[field]
+        return a[field] + (b[field] - a[field]) * (when - a[0]) / (b[0] - a[0])
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+# -- one process of clients ------------------------------------------------------------------
+
+
+async def keep_receiving(pupil: ProtocolClient, until: asyncio.Event) -> None:
+    while not until.is_set() and not pupil.closed:
+        await pupil.receive(0.25)
+
+
+async def toggle_latencies(probe: ProtocolClient, start: float, end: float, count: int) -> list:
+    """Toggle "Compare" up to `count` times in [start, end]; the seconds each took to change
+    the probe's scene (None: it did not within LATENCY_TIMEOUT)."""
+    await asyncio.sleep(max(0.0, start - time.monotonic()))
+    gap = (end - start) / max(count, 1)
+    value, latencies = True, []
+    for _ in range(count):
+        if time.monotonic() + LATENCY_TIMEOUT > end:
+            break
+        value = not value
+        seen = len(probe.reshaped)
+        sent = time.monotonic()
+        await probe.set("Compare", value)
+        while len(probe.reshaped) == seen and time.monotonic() - sent < LATENCY_TIMEOUT:
+            await asyncio.sleep(0.002)
+        latencies.append(probe.reshaped[seen] - sent if len(probe.reshaped) > seen else None)
+        await asyncio.sleep(max(0.0, sent + gap - time.monotonic()))
+    return latencies
+
+
+async def pupils(url: str, count: int, toggles: int) -> None:
+    """`count` clients open the view and print "ready"; the parent answers with the window
+    (start and end, monotonic seconds); they print what they received in it. With `toggles`,
+    the first client is the latency probe instead of a counted one."""
+    clients = [ProtocolClient(url, watch=PREFIX) for _ in range(count)]
+    await asyncio.gather(*(client.connect() for client in clients))
     asked = time.monotonic()
-    await asyncio.gather(*(pupil.set("View", VIEW) for pupil in pupils))
-    deadline = asked + 60  # every scene is playing before the measure starts
-    while any(not pupil.watched for pupil in pupils) and time.monotonic() < deadline:
-        await asyncio.gather(*(pupil.receive(0.5) for pupil in pupils))
-    first = [pupil.watched[0] - asked if pupil.watched else None for pupil in pupils]
-    await asyncio.gather(*(pupil.receive(warmup) for pupil in pupils))
-    start = time.monotonic()
-    await asyncio.gather(*(pupil.receive(seconds) for pupil in pupils))
+    await asyncio.gather(*(client.set("View", VIEW) for client in clients))
+    done = asyncio.Event()
+    receiving = [asyncio.create_task(keep_receiving(client, done)) for client in clients]
+    while any(not c.watched and not c.closed for c in clients):
+        if time.monotonic() - asked > READY_SECONDS:
+            break
+        await asyncio.sleep(0.1)
+    first = [c.watched[0] - asked if c.watched else None for c in clients]
+    print(json.dumps({"ready": True}), flush=True)
+    line = await asyncio.get_running_loop().run_in_executor(None, sys.stdin.readline)
+    start, end = (float(x) for x in line.split())
+    latencies = await toggle_latencies(clients[0], start, end, toggles) if toggles else []
+    await asyncio.sleep(max(0.0, end - time.monotonic()) + 0.2)
+    done.set()
+    await asyncio.gather(*receiving)
+    counted = clients[1:] if toggles else clients
     results = [
         {
-            "updates_per_second": pupil.updates_per_second(PREFIX, start),
+            "frames": sum(start <= t <= end for t in client.watched),
             "first_frame_seconds": wait,
-            "errors": pupil.errors + ([] if wait is not None else ["no frame within 60 s"]),
+            "errors": client.errors + ([] if wait is not None else ["no frame in time"]),
         }
-        for pupil, wait in zip(pupils, first, strict=True)
+        for client, wait in zip(counted, first[1:] if toggles else first, strict=True)
     ]
-    await asyncio.gather(*(pupil.close() for pupil in pupils))
-    return results
+    await asyncio.gather(*(client.close() for client in clients))
+    times = os.times()
+    print(
+        json.dumps({"results": results, "latencies": latencies, "cpu": times.user + times.system}),
+        flush=True,
+    )
 
 
-def browsers_rate(url: str, count: int, seconds: float, warmup: float, out: list) -> None:
-    if count == 0:
-        return
+# -- one round -------------------------------------------------------------------------------
+
+
+def browsers_rate(url: str, count: int, window: list[float], ready: threading.Event, out: list):
+    """`count` Chromium pages on the view; the frames per second each got in the window
+    (set in `window` once `ready` is set)."""
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:
         browser = launch_chromium(playwright)
-        pages, counts = [], []
+        counts = []
         for _ in range(count):
             page = browser.new_page(viewport={"width": 1000, "height": 700})
             frames: list[float] = []
@@ -89,175 +205,309 @@ def browsers_rate(url: str, count: int, seconds: float, warmup: float, out: list
                 ),
             )
             page.goto(url)
-            page.get_by_role("combobox", name="View").wait_for(timeout=30_000)
+            page.get_by_role("combobox", name="View").wait_for(timeout=60_000)
             choose_view(page, VIEW)
-            pages.append(page)
             counts.append(frames)
+        ready.set()
         # The sync API hands events to listeners only while it waits: wait through it.
-        pages[0].wait_for_timeout(warmup * 1000)
-        start = time.monotonic()
-        pages[0].wait_for_timeout(seconds * 1000)
-        for frames in counts:
-            window = [t for t in frames if start <= t <= start + seconds]
-            out.append(len(window) / seconds)
+        while not window:
+            page.wait_for_timeout(100)
+        start, end = window
+        page.wait_for_timeout(max(0.0, end - time.monotonic()) * 1000 + 200)
+        out += [sum(start <= t <= end for t in frames) / (end - start) for frames in counts]
         browser.close()
 
 
-def pupils_process(url: str, clients: int, seconds: float, warmup: float) -> None:
-    """One process of the classroom: its results as JSON on stdout, with its own CPU."""
-    results = asyncio.run(classroom(url, clients, seconds, warmup))
-    times = os.times()
-    print(json.dumps({"results": results, "cpu": times.user + times.system}))
-
-
-def classroom_in_processes(
-    url: str, clients: int, seconds: float, warmup: float, per_process: int
-) -> tuple[list[dict], float]:
-    """The clients spread over processes; their results and the CPU seconds they used."""
-    sizes = [per_process] * (clients // per_process)
-    if clients % per_process:
-        sizes.append(clients % per_process)
-    processes = [
-        subprocess.Popen(
-            [
-                sys.executable,
-                __file__,
-                *("--pupils", str(size), "--url", url),
-                *("--seconds", str(seconds), "--warmup", str(warmup)),
-            ],
-            stdout=subprocess.PIPE,
-            text=True,
-        )
-        for size in sizes
-    ]
-    results, cpu = [], 0.0
-    for process in processes:
-        out, _ = process.communicate(timeout=seconds + warmup + 120)
-        report = json.loads(out)
-        results += report["results"]
-        cpu += report["cpu"]
-    return results, cpu
+def spawn_pupils(url: str, count: int, toggles: int = 0) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, __file__, "--pupils", str(count), "--url", url, "--toggles", str(toggles)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
 
 
 def measure(
     serve: ServeProcess,
+    sampler: Sampler,
     clients: int,
+    *,
     browsers: int,
     seconds: float,
     per_process: int,
-    warmup: float = 5.0,
+    warmup: float,
+    toggles: int,
+    profile: Path | None,
+    name: str,
 ) -> dict:
-    pid = serve.process.pid
-    browser_rates: list[float] = []
-    thread = threading.Thread(
-        target=browsers_rate, args=(serve.url, browsers, seconds, warmup + 3, browser_rates)
+    sizes = [per_process] * (clients // per_process) + (
+        [clients % per_process] if clients % per_process else []
     )
-    thread.start()
-    cpu_before, wall_before = cpu_seconds(pid), time.monotonic()
-    results, client_cpu = classroom_in_processes(serve.url, clients, seconds, warmup, per_process)
-    wall = time.monotonic() - wall_before
-    cpu = (cpu_seconds(pid) - cpu_before) / wall
-    thread.join()
-    rates = [r["updates_per_second"] for r in results]
+    processes = [spawn_pupils(serve.url, size) for size in sizes]
+    if toggles:
+        processes.append(spawn_pupils(serve.url, 2, toggles))  # the probe, and one more
+    window: list[float] = []
+    browser_rates: list[float] = []
+    browsers_ready = threading.Event()
+    thread = None
+    if browsers:
+        thread = threading.Thread(
+            target=browsers_rate,
+            args=(serve.url, browsers, window, browsers_ready, browser_rates),
+            daemon=True,
+        )
+        thread.start()
+    for process in processes:
+        process.stdout.readline()  # "ready" (or nothing, if it died: its report says so)
+    if thread is not None:
+        browsers_ready.wait(READY_SECONDS)
+    start = time.monotonic() + warmup
+    end = start + seconds
+    window += [start, end]
+    for process in processes:
+        process.stdin.write(f"{start} {end}\n")
+        process.stdin.flush()
+    spy = None
+    if profile is not None:
+        time.sleep(max(0.0, start - time.monotonic()))
+        spy = py_spy(serve.process.pid, seconds, profile / f"{name}.txt")
+    results, latencies, client_cpu = [], [], 0.0
+    for process in processes:
+        out, _ = process.communicate(timeout=seconds + warmup + READY_SECONDS + 60)
+        lines = [line for line in out.splitlines() if line.startswith("{")]
+        report = json.loads(lines[-1]) if lines else {}
+        results += report.get(
+            "results",
+            [{"frames": 0, "first_frame_seconds": None, "errors": ["client process failed"]}],
+        )
+        latencies += report.get("latencies", [])
+        client_cpu += report.get("cpu", 0.0)
+    if thread is not None:
+        thread.join(timeout=seconds + 60)
+    if spy is not None:
+        spy.wait(timeout=60)
+    time.sleep(sampler.period * 2)  # a sample after the window's end
+    rates = [r["frames"] / seconds for r in results]
+    frames = sum(r["frames"] for r in results)
+    cpu = sampler.cpu_between(start, end)
     errors = [e for r in results for e in r["errors"]]
-    return {
+    row = {
         "clients": clients,
-        "min": min(rates),
-        "median": statistics.median(rates),
-        "slowest_first_frame": max(
+        "median_updates_per_s": round(statistics.median(rates), 2),
+        "min_updates_per_s": round(min(rates), 2),
+        "server_cpu_percent": round(100 * cpu / seconds, 1),
+        "server_cpu_ms_per_client_frame": round(1000 * cpu / frames, 4) if frames else None,
+        "server_rss_mib": round(sampler.rss_at(end), 1),
+        "errors": len(errors),
+        "error_samples": errors[:3],
+        "slowest_first_frame_s": max(
             (r["first_frame_seconds"] for r in results if r["first_frame_seconds"] is not None),
             default=None,
         ),
-        "browsers": browser_rates,
-        "server_cpu": cpu,
-        "client_cpu": client_cpu / wall,
-        "errors": errors,
+        "client_cpu_percent": round(100 * client_cpu / (seconds + warmup), 1),
+        "browsers_updates_per_s": [round(b, 1) for b in browser_rates],
         "alive": serve.process.poll() is None,
     }
+    if toggles:
+        row["latency_ms"] = latency_summary(latencies)
+    if profile is not None:
+        row["profile"] = str(profile / f"{name}.txt")
+        row["profile_top"] = top_functions(profile / f"{name}.txt", 12)
+    return row
+
+
+def latency_summary(latencies: list) -> dict:
+    times = sorted(1000 * t for t in latencies if t is not None)
+    if not times:
+        return {"samples": len(latencies), "missed": len(latencies)}
+    p95 = times[min(len(times) - 1, round(0.95 * (len(times) - 1)))]
+    return {
+        "samples": len(latencies),
+        "missed": sum(t is None for t in latencies),
+        "median": round(statistics.median(times), 1),
+        "p95": round(p95, 1),
+        "max": round(times[-1], 1),
+    }
+
+
+def py_spy(pid: int, seconds: float, out: Path) -> subprocess.Popen:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    command = [
+        str(Path(sys.executable).with_name("py-spy")),
+        "record",
+        "--pid",
+        str(pid),
+        "--duration",
+        str(int(seconds)),
+    ]
+    command += ["--format", "raw", "--nonblocking", "--output", str(out)]
+    return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+# -- the benchmark ---------------------------------------------------------------------------
+
+
+def start_training(store: Path) -> subprocess.Popen:
+    command = [sys.executable, "-m", "tl_core.cli", "train", "hopper", "--steps", "5000000"]
+    command += ["--seeds", "1", "--store", str(store), "--workers", "1"]
+    return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def soak_summary(minutes: list[dict]) -> dict:
+    if not minutes:
+        return {}
+    first, last = minutes[0], minutes[-1]
+    return {
+        "minutes": len(minutes),
+        "decline_percent": round(
+            100 * (1 - last["median_updates_per_s"] / first["median_updates_per_s"]), 1
+        )
+        if first["median_updates_per_s"]
+        else None,
+        "rss_growth_mib": round(last["server_rss_mib"] - first["server_rss_mib"], 1),
+        "errors": sum(m["errors"] for m in minutes),
+    }
+
+
+def goals(rounds: list[dict], soak: list[dict]) -> dict:
+    by_clients = {row["clients"]: row for row in rounds}
+    verdicts: dict[str, bool] = {}
+    if 30 in by_clients:
+        row = by_clients[30]
+        verdicts["30 clients: at most 0.2 ms of server CPU per client-frame"] = (
+            row["server_cpu_ms_per_client_frame"] or 1e9
+        ) <= 0.2
+        if "latency_ms" in row and "median" in row["latency_ms"]:
+            latency = row["latency_ms"]
+            verdicts["a toggle reaches the page in 200 ms (median), 500 ms (p95)"] = (
+                latency["median"] <= 200 and latency["p95"] <= 500 and latency["missed"] == 0
+            )
+    if 100 in by_clients:
+        row = by_clients[100]
+        verdicts["100 clients: each at 20 updates/s, or the rate lowered for all"] = (
+            row["min_updates_per_s"] >= 20
+        )
+    if soak:
+        summary = soak_summary(soak)
+        verdicts["soak: every minute's median at 40 updates/s or more"] = all(
+            m["median_updates_per_s"] >= 40 for m in soak
+        )
+        verdicts["soak: the last minute within 10% of the first"] = (
+            summary["decline_percent"] is not None and summary["decline_percent"] <= 10
+        )
+        verdicts["soak: RSS grows by less than 50 MiB"] = summary["rss_growth_mib"] < 50
+    verdicts["no errors"] = all(row["errors"] == 0 for row in [*rounds, *soak])
+    return verdicts
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--clients", default="1,10,30")
-    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--clients", default="1,10,30,100", help="one round per number")
+    parser.add_argument("--seconds", type=float, default=20.0, help="each round's window")
     parser.add_argument("--browsers", type=int, default=2)
     parser.add_argument("--soak", type=float, default=0.0, help="seconds of soak, 0: none")
+    parser.add_argument("--soak-clients", type=int, default=30)
+    parser.add_argument("--latency", type=int, default=20, help="toggles per round of 30+")
     parser.add_argument("--per-process", type=int, default=10, help="protocol clients each")
-    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--warmup", type=float, default=5.0)
+    parser.add_argument("--profile", type=Path, help="py-spy each window into this folder")
+    parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument(
         "--check", action="store_true", help="exit 1 on errors, a dead server or no frames (CI)"
     )
     parser.add_argument("--pupils", type=int, help=argparse.SUPPRESS)  # one client process
     parser.add_argument("--url", help=argparse.SUPPRESS)
-    parser.add_argument("--warmup", type=float, default=5.0, help=argparse.SUPPRESS)
+    parser.add_argument("--toggles", type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.pupils:
-        pupils_process(args.url, args.pupils, args.seconds, args.warmup)
+        asyncio.run(pupils(args.url, args.pupils, args.toggles))
         return
+    try:
+        counts = [int(c) for c in args.clients.split(",")]
+    except ValueError:
+        parser.error(f"--clients takes numbers separated by commas, not {args.clients!r}")
+    if min(counts) < 1 or args.seconds <= 0 or args.soak < 0 or args.soak_clients < 1:
+        parser.error("clients, seconds and soak clients must be positive, soak not negative")
     directory = Path(tempfile.mkdtemp(prefix="tl-load-"))
     store = directory / "runs.sqlite"
     serve = ServeProcess(store, workers=1)
-    trainer = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "tl_core.cli",
-            "train",
-            "hopper",
-            "--steps",
-            "5000000",
-            "--seeds",
-            "1",
-            "--store",
-            str(store),
-            "--workers",
-            "1",
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    rows = []
+    sampler = Sampler(serve.process.pid)
+    trainer = start_training(store)
+    rounds: list[dict] = []
+    soak: list[dict] = []
+
+    def run(count: int, name: str, seconds: float, browsers: int) -> dict:
+        row = measure(
+            serve,
+            sampler,
+            count,
+            browsers=browsers,
+            seconds=seconds,
+            per_process=args.per_process,
+            warmup=args.warmup,
+            toggles=args.latency if count >= 30 and not name.startswith("soak") else 0,
+            profile=args.profile,
+            name=name,
+        )
+        return row
+
     try:
         time.sleep(5)  # the training run gets going
-        for count in [int(c) for c in args.clients.split(",")]:
-            row = measure(serve, count, args.browsers, args.seconds, args.per_process)
-            rows.append(row)
+        for count in counts:
+            row = run(count, f"round-{count}", args.seconds, args.browsers)
+            rounds.append(row)
             if not args.json:
-                print(
-                    f"{count:3d} clients: updates/s per client min {row['min']:5.1f}, median "
-                    f"{row['median']:5.1f}; browsers {[round(b, 1) for b in row['browsers']]}; "
-                    f"server CPU {row['server_cpu']:.0%}, clients' {row['client_cpu']:.0%}; "
-                    f"errors {len(row['errors'])}; "
-                    f"server {'up' if row['alive'] else 'DOWN'}",
-                    flush=True,
-                )
+                print(line_of(row), flush=True)
         if args.soak:
-            count = max(int(c) for c in args.clients.split(","))
             end = time.monotonic() + args.soak
-            while time.monotonic() < end:
-                row = measure(serve, count, 0, min(60.0, end - time.monotonic()), args.per_process)
-                row["soak"] = True
-                rows.append(row)
+            minute = 0
+            while time.monotonic() < end - 10:
+                minute += 1
+                seconds = min(60.0, end - time.monotonic())
+                row = run(args.soak_clients, f"soak-{minute:02d}", seconds, 0)
+                row["minute"] = minute
+                soak.append(row)
                 if not args.json:
-                    print(
-                        f"soak, {count} clients: min {row['min']:.1f}, median "
-                        f"{row['median']:.1f} updates/s; server CPU {row['server_cpu']:.0%}; "
-                        f"errors {len(row['errors'])}",
-                        flush=True,
-                    )
+                    print(f"soak minute {minute}: " + line_of(row), flush=True)
         trained = trainer.poll() is None
     finally:
         trainer.terminate()
+        sampler.stop()
         serve.stop()
+    report = {
+        "rounds": rounds,
+        "soak": soak,
+        "soak_summary": soak_summary(soak),
+        "training_ran_throughout": trained,
+        "goals": goals(rounds, soak),
+        "machine": {"cpus": os.cpu_count()},
+    }
     if args.json:
-        print(json.dumps(rows))
+        print(json.dumps(report))
     else:
         print(f"training ran throughout: {trained}")
+        for goal, met in report["goals"].items():
+            print(f"{'met' if met else 'MISSED'}: {goal}")
     if args.check:
-        problems = check(rows, trained)
+        problems = check([*rounds, *soak], trained)
         for problem in problems:
             print(f"check failed: {problem}", file=sys.stderr)
         raise SystemExit(1 if problems else 0)
+
+
+def line_of(row: dict) -> str:
+    latency = row.get("latency_ms", {})
+    said = (
+        f"; toggle {latency.get('median')} ms median, {latency.get('p95')} p95" if latency else ""
+    )
+    return (
+        f"{row['clients']:3d} clients: updates/s per client min {row['min_updates_per_s']:5.1f}, "
+        f"median {row['median_updates_per_s']:5.1f}; "
+        f"browsers {row['browsers_updates_per_s']}; server CPU {row['server_cpu_percent']:.0f}%, "
+        f"{row['server_cpu_ms_per_client_frame']} ms per client-frame, RSS "
+        f"{row['server_rss_mib']:.0f} MiB; clients' CPU {row['client_cpu_percent']:.0f}%; "
+        f"errors {row['errors']}{said}; server {'up' if row['alive'] else 'DOWN'}"
+    )
 
 
 def check(rows: list[dict], trained: bool) -> list[str]:
@@ -270,8 +520,8 @@ def check(rows: list[dict], trained: bool) -> list[str]:
         if not row["alive"]:
             problems.append(f"{where}: the server died")
         if row["errors"]:
-            problems.append(f"{where}: errors {row['errors'][:3]}")
-        if row["min"] <= 0 or any(rate <= 0 for rate in row["browsers"]):
+            problems.append(f"{where}: errors {row['error_samples']}")
+        if row["min_updates_per_s"] <= 0 or any(r <= 0 for r in row["browsers_updates_per_s"]):
             problems.append(f"{where}: a client got no frames")
     if not trained:
         problems.append("the training run stopped")

@@ -50,6 +50,18 @@ def decode_frame(frame: bytes) -> list[dict[str, Any]]:
     return msgspec.msgpack.decode(inner)["messages"]
 
 
+def reshapes(batch: list[dict[str, Any]], prefix: str) -> bool:
+    """Whether a batch adds or removes a scene node whose name starts with `prefix`."""
+    return any(
+        m["type"] != "SceneNodeUpdateMessage"
+        and m["type"].endswith("Message")
+        and "name" in m
+        and str(m["name"]).startswith(prefix)
+        and (m["type"] == "RemoveSceneNodeMessage" or "props" in m)
+        for m in batch
+    )
+
+
 def moves(batch: list[dict[str, Any]], prefix: str) -> bool:
     """Whether a batch moves a scene node whose name starts with `prefix`."""
     return any(
@@ -84,9 +96,11 @@ class ProtocolClient:
     notifications: list[tuple[str, str]] = field(default_factory=list)  # (title, body)
     closed: bool = False
     # With `watch` set, frames are not kept (a long benchmark would hold millions): only the
-    # times of those that moved a scene node whose name starts with it.
+    # times of those that moved a scene node whose name starts with it, and of those that
+    # added or removed one (`reshaped`).
     watch: str | None = None
     watched: list[float] = field(default_factory=list)
+    reshaped: list[float] = field(default_factory=list)
 
     async def connect(self) -> None:
         socket_url = self.url.replace("http://", "ws://").replace("https://", "wss://")
@@ -110,8 +124,11 @@ class ProtocolClient:
     def _record(self, batch: list[dict[str, Any]]) -> None:
         if self.watch is None:
             self.frames.append((time.monotonic(), batch))
-        elif moves(batch, self.watch):
-            self.watched.append(time.monotonic())
+        else:
+            if moves(batch, self.watch):
+                self.watched.append(time.monotonic())
+            if reshapes(batch, self.watch):
+                self.reshaped.append(time.monotonic())
         for message in batch:
             if message["type"] == "NotificationShowMessage":
                 props = message.get("props", {})

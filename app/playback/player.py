@@ -29,7 +29,12 @@ not once per message (a wake-up from another thread costs a system call and a ha
 GIL).
 
 Every started player is played by one thread, `CLOCK` (see `app.playback.clock`). Players that
-play the same thing share one simulation (see `app.playback.sharing`).
+play the same thing share one simulation (see `app.playback.sharing`). With `share(build,
+on_display)` they also share what they draw: the stage's leader poses one layer of nodes in
+the server-level scene for all of them (`app.playback.stage_layer`), and the other players,
+which then draw nothing, mirror it only `mirror_hz` times a second, enough for their hooks and
+labels. `on_display(layer)` tells the view which to show: the stage's layer, or (None) the
+player's own scenes, which a replay and an unshared player draw into.
 
 `replay_last(seconds, speed)` pauses the live episodes and plays the end of every copy's last
 finished episode again (slowly, say), from the states recorded while it ran (`keep_seconds`;
@@ -58,13 +63,15 @@ from app.playback.playing_copy import (
     untrained_policy,
 )
 from app.playback.replay import clip_length, replayed_pose
-from app.playback.sharing import STAGES, Published, mirror_copy, publish, report
+from app.playback.sharing import STAGES, Published, Stage, mirror_copy, publish, report
+from app.playback.stage_layer import LayerBuilder, StageLayer
 from tl_core.agents.policy import NumpyActorCritic
 
 log = logging.getLogger(__name__)
 
 FRAME_HZ = 50.0
 OVERLAY_HZ = 4.0
+MIRROR_HZ = 10.0  # frames a second of a player that mirrors a shared layer (draws nothing)
 MAX_FRAME_SECONDS = 0.1  # real time simulated at most per frame: a stalled thread never races
 
 
@@ -158,6 +165,16 @@ class PolicyPlayer:
         self.following: PolicyPlayer | None = None  # the leader this player mirrors
         self.published: Published | None = None  # this player's state, for its mirrors
         self._drawn_poses: list | None = None
+        # sharing what it draws (see `share`)
+        self._build_layer: LayerBuilder | None = None
+        self._share_tag: str | None = None
+        self.on_display: Callable[[StageLayer | None], None] | None = None
+        self.display: StageLayer | None = None  # the layer shown (None: this player's scenes)
+        self.layer: StageLayer | None = None  # its stage's layer, shown or not
+        self.leads = True  # this player stepped its own simulation in its last frame
+        self.mirror_seconds = 1.0 / MIRROR_HZ
+        self.shared_atomic: Callable[[], contextlib.AbstractContextManager] | None = None
+        self.shared_flush: Callable[[], None] | None = None
         for copy in self.copies:
             self._begin_episode(copy)
 
@@ -171,6 +188,28 @@ class PolicyPlayer:
             raise ValueError("give one scene per copy, or one scene with an offset per copy")
         with self._lock:
             self.scenes = list(scenes)
+
+    def share(
+        self,
+        tag: str,
+        build_layer: LayerBuilder,
+        on_display: Callable[[StageLayer | None], None],
+        *,
+        atomic: Callable[[], contextlib.AbstractContextManager] | None = None,
+        flush: Callable[[], None] | None = None,
+        mirror_hz: float | None = MIRROR_HZ,
+    ) -> None:
+        """Share what this player draws with the players of its stage (those with the same
+        `tag`, e.g. the view, that play the same thing): `build_layer(stage_id)` builds the
+        stage's layer when the stage has none; `on_display(layer)` is called whenever the
+        player switches between showing a layer and its own scenes (None); `atomic` and
+        `flush` are the server-level scene's (a frame's shared poses leave whole, at once).
+        `mirror_hz`: the frame rate while it mirrors a layer (None: the full rate, for a view
+        whose every frame moves something of the browser's own)."""
+        with self._lock:
+            self._share_tag, self._build_layer, self.on_display = tag, build_layer, on_display
+            self.shared_atomic, self.shared_flush = atomic, flush
+            self.mirror_seconds = self.frame_seconds if mirror_hz is None else 1.0 / mirror_hz
 
     def start(self) -> None:
         if not self._started:
@@ -268,17 +307,35 @@ class PolicyPlayer:
                 log.exception("the policy player stopped")
             self._closed.set()
             return None
-        self._next_frame = max(self._next_frame + self.frame_seconds, now)
+        mirroring = self.display is not None and not self.leads
+        period = self.mirror_seconds if mirroring else self.frame_seconds
+        self._next_frame = max(self._next_frame + period, now)
         return self._next_frame
 
     def frame(self, elapsed: float) -> None:
         """Advance by `elapsed` seconds of real time and send one frame (the thread's work;
         tests call it directly)."""
-        atomic = self.atomic() if self.atomic is not None else contextlib.nullcontext()
-        with self._lock, atomic:
-            leader = STAGES.leader(self, self._stage_key())
+        # A mirror of a shared layer sends nothing of its own but its overlay: outside overlay
+        # frames it skips the browser's atomic block and flush, each a wake-up of the server's
+        # event loop (what little a hook sends then, such as a ghost, goes out unbatched).
+        quiet = (
+            self.display is not None
+            and not self.leads
+            and self._since_overlay + elapsed < self.overlay_seconds
+        )
+        batched = self.atomic is not None and not quiet
+        atomic = self.atomic() if batched else contextlib.nullcontext()
+        shared_atomic = (  # the leader's (as of its last frame): it draws the layer
+            self.shared_atomic()
+            if self.shared_atomic is not None and self.leads
+            else contextlib.nullcontext()
+        )
+        with self._lock, atomic, shared_atomic:
+            stage = STAGES.join(self, self._stage_key(), self._build_layer)
+            leader = STAGES.leader(self, stage)
+            self.leads = leader is self
             shared = None
-            if leader is self:
+            if self.leads:
                 if self.following is not None:  # taking over: the mirrored state has no env
                     self.following = None
                     for copy in self.copies:
@@ -289,9 +346,18 @@ class PolicyPlayer:
                 if shared is not None:
                     self._mirror(leader, shared)
                 self._advance_replay(elapsed)
-            poses = shared.poses if shared is not None and not self.replaying else None
-            self._draw(poses)
-            if leader is self:
+            self._show(stage)
+            if self.leads and stage.layer is not None:  # live, even while this one replays
+                self._draw(stage.layer.scenes, live=True)
+            if self.display is None:
+                poses = shared.poses if shared is not None and not self.replaying else None
+                self._draw(self.scenes, poses)
+            elif not self.leads and self.mirror_seconds == self.frame_seconds:
+                self.drawn_states()  # what a treadmill follows, nothing sent
+            elif not self.leads:
+                for copy in self.copies:
+                    copy.shown_step = copy.step
+            if self.leads:
                 self.published = publish(self.copies, self._debt, self._drawn_poses)
             self.frames += 1
             if self.on_frame is not None:
@@ -300,8 +366,20 @@ class PolicyPlayer:
             if self.on_overlay is not None and self._since_overlay >= self.overlay_seconds:
                 self._since_overlay = 0.0
                 self.on_overlay()
-        if self.flush is not None:
+        if self.flush is not None and not quiet:
             self.flush()
+        if self.shared_flush is not None and self.leads and self._build_layer is not None:
+            self.shared_flush()
+
+    def _show(self, stage: Stage) -> None:
+        """Show the stage's layer, or this player's own scenes while it replays (a replay is
+        one browser's) or when its stage shares none."""
+        self.layer = stage.layer
+        layer = None if self.replaying else stage.layer
+        if layer is not self.display:
+            self.display = layer
+            if self.on_display is not None:
+                self.on_display(layer)
 
     # -- simulation ----------------------------------------------------------------------------
 
@@ -313,11 +391,13 @@ class PolicyPlayer:
 
     def advance(self, elapsed: float) -> int:
         """Simulate `elapsed` seconds of real time; returns the steps taken per copy. While
-        this player replays, it replays instead (and steps nothing)."""
+        this player replays, it replays instead (and steps nothing), unless it shares its
+        stage: the others' play goes on."""
         with self._lock:
             if self.replaying:
                 self._advance_replay(elapsed)
-                return 0
+                if self._build_layer is None:
+                    return 0
             self._take_new_policies()
             for copy in self.copies:
                 if copy.finished:
@@ -405,7 +485,7 @@ class PolicyPlayer:
     def _stage_key(self) -> tuple:
         """What this player plays: players with the same key share one simulation."""
         offered = tuple(copy.offered_policy for copy in self.copies)
-        return (self._config_key, round(self.speed, 4), offered)
+        return (self._share_tag, self._config_key, round(self.speed, 4), offered)
 
     def _mirror(self, leader: PolicyPlayer, shared: Published) -> None:
         """Take the leader's published state, and fire this player's hooks for what
@@ -418,13 +498,14 @@ class PolicyPlayer:
 
     # -- drawing --------------------------------------------------------------------------------
 
-    def drawn_states(self) -> list[mujoco.MjData]:
-        """Each copy's pose for this frame: replayed, or between its last two steps."""
+    def drawn_states(self, live: bool = False) -> list[mujoco.MjData]:
+        """Each copy's pose for this frame: replayed (unless `live`), or between its last two
+        steps."""
         with self._lock:
             states = []
             fraction = min(1.0, self._debt / self.dt) if self.interpolate else 1.0
             for copy in self.copies:
-                if self.replaying and copy.last_tail:
+                if self.replaying and copy.last_tail and not live:
                     cursor, length = self._replay_cursor, self._replay_length
                     states.append(replayed_pose(copy, cursor, length, self.interpolate))
                     continue
@@ -436,20 +517,22 @@ class PolicyPlayer:
                     states.append(copy.pose(qpos))
             return states
 
-    def _draw(self, poses: list | None = None) -> None:
-        """Pose the scenes: from this player's states, or from a leader's `poses` (the same
-        model in scenes built alike gives the same poses)."""
-        if poses is None or len(poses) != len(self.scenes):
-            states = self.drawn_states()
-            if len(self.scenes) == 1 and len(self.copies) > 1:
-                poses = [self.scenes[0].poses(states)]
+    def _draw(
+        self, scenes: Sequence[MujocoScene], poses: list | None = None, live: bool = False
+    ) -> None:
+        """Pose `scenes` (this player's own, or its stage's layer): from this player's
+        states (`live`: the live ones, even during a replay), or from a leader's `poses` (the
+        same model in scenes built alike gives the same poses)."""
+        if poses is None or len(poses) != len(scenes):
+            states = self.drawn_states(live)
+            if len(scenes) == 1 and len(self.copies) > 1:
+                poses = [scenes[0].poses(states)]
             else:
-                poses = [
-                    scene.poses([state]) for scene, state in zip(self.scenes, states, strict=True)
-                ]
+                poses = [scene.poses([state]) for scene, state in zip(scenes, states, strict=True)]
         else:
             for copy in self.copies:
                 copy.shown_step = copy.step
-        for scene, scene_poses in zip(self.scenes, poses, strict=True):
+        for scene, scene_poses in zip(scenes, poses, strict=True):
             scene.send(scene_poses)
-        self._drawn_poses = poses
+        if live or not self.replaying:
+            self._drawn_poses = poses

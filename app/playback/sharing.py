@@ -6,13 +6,19 @@ steps the environments (the leader) and publishes its copies' state after each f
 others (its mirrors) copy that state each frame and fire their own hooks from it, so the cost
 of the physics does not grow with the number of browsers. A player that takes over as leader
 (the old one stopped) starts fresh episodes.
+
+A stage may also share what it draws (its `layer`, see `app.playback.stage_layer`): the
+leader poses one set of scene nodes in the server-level scene for every viewer at once, so
+neither the poses nor the frame's wake-ups of the server's event loop are made per browser.
 """
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import threading
-from collections.abc import Hashable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Hashable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any, Protocol, TypeVar
 
 from app.playback.playing_copy import CopyHook, PlayingCopy, StepHook
@@ -31,7 +37,7 @@ MIRRORED = (
     "obs",
     "last_tail",
 )
-MIRROR_LOG = 32  # steps of the leader's log a mirror looks at each frame
+MIRROR_LOG = 128  # steps of the leader's log a mirror looks at each frame (0.1 s at 10x)
 
 
 @dataclass(frozen=True)
@@ -124,44 +130,102 @@ class StageMember(Protocol):
         ...
 
 
+class Layer(Protocol):
+    """What a stage's viewers share in the server-level scene (`app.playback.stage_layer`)."""
+
+    def remove(self) -> None: ...
+
+
+@dataclass
+class Stage:
+    """The players that play one thing, in the order they joined, and the scene content
+    they share (built by the first that asks for it, removed with the last member)."""
+
+    id: int
+    members: list[Any] = field(default_factory=list)
+    layer: Layer | None = None
+
+
 Member = TypeVar("Member", bound=StageMember)
 
 
 class Stages:
-    """The players of each stage, in the order they joined it."""
+    """The players of each stage."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._members: dict[Hashable, list[Any]] = {}
-        self._stage_of: dict[Any, Hashable] = {}
+        self._stages: dict[Hashable, Stage] = {}
+        self._key_of: dict[Any, Hashable] = {}
+        self._ids = itertools.count(1)
 
-    def leader(self, player: Member, stage: Hashable) -> Member:
-        """The player whose simulation `player` shows this frame: the first of the stage
-        that plays its own, or `player` itself. `player` joins the stage (leaving the one it
-        was on: what it plays changed)."""
+    def join(
+        self, player: StageMember, key: Hashable, build_layer: Callable[[int], Layer] | None
+    ) -> Stage:
+        """The stage of `key`, `player` among its members (leaving the one it was on: what it
+        plays changed). With `build_layer`, the stage has its shared layer: built now by this
+        player if nobody has yet."""
+        emptied = None
         with self._lock:
-            if self._stage_of.get(player) != stage:
-                self._leave_locked(player)
-                self._members.setdefault(stage, []).append(player)
-                self._stage_of[player] = stage
-            for member in self._members[stage]:
+            if self._key_of.get(player) != key:
+                emptied = self._leave_locked(player)
+                stage = self._stages.get(key)
+                if stage is None:
+                    stage = self._stages[key] = Stage(next(self._ids))
+                stage.members.append(player)
+                self._key_of[player] = key
+            stage = self._stages[key]
+        if emptied is not None:
+            _remove_layer(emptied)
+        if build_layer is not None and stage.layer is None:
+            stage.layer = build_layer(stage.id)  # on the clock's thread: one builder at a time
+            with self._lock:
+                if self._stages.get(key) is not stage:  # emptied meanwhile
+                    emptied = stage
+            if emptied is stage:
+                _remove_layer(stage)
+        return stage
+
+    def leader(self, player: Member, stage: Stage) -> Member:
+        """The player whose simulation `player` shows this frame: the first of the stage that
+        plays its own, or `player` itself."""
+        with self._lock:
+            for member in stage.members:
                 if member is player or (member.playing and member.following is None):
                     return member
         return player
 
     def leave(self, player: StageMember) -> None:
         with self._lock:
-            self._leave_locked(player)
+            emptied = self._leave_locked(player)
+        if emptied is not None:
+            _remove_layer(emptied)
 
-    def _leave_locked(self, player: StageMember) -> None:
-        stage = self._stage_of.pop(player, None)
+    def _leave_locked(self, player: StageMember) -> Stage | None:
+        """`player` leaves its stage; the stage, if that emptied it."""
+        key = self._key_of.pop(player, None)
+        if key is None:
+            return None
+        stage = self._stages.get(key)
         if stage is None:
-            return
-        members = self._members.get(stage, [])
-        if player in members:
-            members.remove(player)
-        if not members:
-            self._members.pop(stage, None)
+            return None
+        if player in stage.members:
+            stage.members.remove(player)
+        if stage.members:
+            return None
+        del self._stages[key]
+        return stage
+
+    def count(self) -> int:
+        """The stages that have members."""
+        with self._lock:
+            return len(self._stages)
+
+
+def _remove_layer(stage: Stage) -> None:
+    layer, stage.layer = stage.layer, None
+    if layer is not None:
+        with contextlib.suppress(Exception):  # a server that stopped has nothing to remove
+            layer.remove()
 
 
 STAGES = Stages()

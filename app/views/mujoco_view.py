@@ -10,6 +10,11 @@ shifts each lane's world frame so its copy stays in sight however far it walks, 
 treadmill, each lane on its own (the PEB hopper may be a kilometre ahead of the standard
 one that just fell and restarted).
 
+All the browsers that play the same thing in a view share one simulation and one layer of
+the server-level scene (`app.playback.stage_layer`): the live copies (and a view's
+`decorate_shared` extras) are drawn once for all of them, under each browser's own lane
+frames; a browser's own copy of a lane's model shows only while it replays.
+
 The view's runs are the base class's (`default_seeds = 1`: a scene plays one policy per
 variant, the first seed's newest snapshot); `redraw` hands new snapshots to the player, which
 restarts the copy's episode with each at once.
@@ -28,8 +33,9 @@ from app.exports import Table
 from app.framing import Label as FramedLabel
 from app.framing import Shot, box, direction
 from app.mujoco_viser import MujocoScene
-from app.playback.player import PolicyPlayer
+from app.playback.player import MIRROR_HZ, PolicyPlayer
 from app.playback.playing_copy import PlayingCopy
+from app.playback.stage_layer import StageLayer, hidden_root
 from app.views.base import View
 
 LANE_GAP = 1.5  # metres between the copies along y
@@ -49,6 +55,18 @@ def mix(a: Sequence[float], b: Sequence[float], amount: float) -> tuple[int, int
 def metres(x: float, digits: int = 1) -> str:
     """A distance for a label, never "-0.0 m"."""
     return f"{round(float(x), digits) + 0.0:.{digits}f} m"
+
+
+def painted_copies(colors: Sequence[Sequence[int]], amount: float):
+    """A scene's `instance_colors`: each copy's geoms `mix`ed with its own colour (instances
+    are copy-major). viser's client takes colours per instance only as a batched mesh is
+    created, not as an update."""
+
+    def instance_colors(group) -> np.ndarray:
+        per_copy = [mix(group.color, color, max(amount, 0.0)) for color in colors]
+        return np.repeat(np.array(per_copy, dtype=np.uint8), len(group.geoms), axis=0)
+
+    return instance_colors
 
 
 def variant_color(label: str) -> tuple[int, int, int]:
@@ -136,6 +154,7 @@ class Lane:
         self.label_position = np.asarray(label_position, dtype=float)
         self.label_anchor = label_anchor
         self.follow_x = 0.0
+        self.stage_frame: Any = None  # this browser's frame that shows a stage's layer
         self._marks_from: int | None = None
         self._floor_centre = 0.0
         self._text = ""
@@ -144,6 +163,20 @@ class Lane:
     def add(self, handle):
         self.handles.append(handle)
         return handle
+
+    def show_layer(self, scene, root: str | None, shared: bool) -> None:
+        """Show a stage's shared content in this browser (`root`: a frame of its own of a
+        layer's root beside its copy, if the layer has one per lane), or (not `shared`)
+        this lane's own copy."""
+        if self.stage_frame is not None:
+            self.handles.remove(self.stage_frame)
+            with contextlib.suppress(Exception):  # the browser may have gone
+                self.stage_frame.remove()
+            self.stage_frame = None
+        if root is not None:
+            self.stage_frame = self.add(scene.add_frame(root, show_axes=False))
+            self.set_shown(self.stage_frame, True)
+        self.set_shown(self.live, not shared)
 
     def add_scene(self, scene: MujocoScene) -> MujocoScene:
         self.scenes.append(scene)
@@ -282,6 +315,16 @@ class MujocoView(View):
         """What the camera shows of each lane (the class's `lane_box` unless it grows)."""
         return self.lane_box
 
+    def decorate_shared(self, scene, root: str, handles: list[Any]) -> dict[str, Any]:
+        """Add what a stage's browsers share besides their copies, under `root` in the
+        server-level `scene` (at the view's origin: a view that does not `follow`), each
+        handle to `handles`: named things the stage's leading browser updates (see
+        `shared_extras`)."""
+        return {}
+
+    def on_display(self, shared: bool) -> None:
+        """The lanes now show their stage's shared layer, or (False) their own copies."""
+
     def extra_labels(self, lane: Lane) -> list[FramedLabel]:
         """The view's own labels of `lane` the camera must keep in sight."""
         return []
@@ -313,6 +356,7 @@ class MujocoView(View):
         self.playing_seeds: dict[str, int] = {}  # copy label -> the seed of the run it plays
         self._layout: tuple | None = None
         self._framed_text = 0  # the labels' size the camera was last fitted to
+        self._stage_frame: Any = None  # this browser's frame that shows a stage's layer
         self.build_controls()
 
     def _apply_speed(self) -> None:
@@ -342,6 +386,7 @@ class MujocoView(View):
             self.player.close()
         for lane in self.lanes:
             lane.remove()
+        self._drop_stage_frame()
         self.player, self.lanes = None, []
         value = self.speed_slider.value
         player = PolicyPlayer(
@@ -387,9 +432,80 @@ class MujocoView(View):
         player.on_frame = self._frame
         player.on_overlay = self._overlay
         player.atomic, player.flush = self.client.atomic, self.client.flush
+        server = self.session.shared
+        if server is not None:
+            player.share(
+                self.root,
+                self._build_layer,
+                self._display_layer,
+                atomic=server.atomic,
+                flush=server.flush,
+                mirror_hz=None if self.follow else MIRROR_HZ,  # a treadmill moves every frame
+            )
         self.player = player
         player.set_playing(self.visible)
         player.start()
+
+    def _build_layer(self, stage_id: int) -> StageLayer:
+        """The shared layer of this view's stage `stage_id`, in the server-level scene (on
+        the clock's thread, by the first browser of the stage). A view that does not follow
+        its copies has them all in one scene (a frame's poses: a message per kind of geom,
+        however many lanes); a treadmill moves each lane's world frame on its own, so a
+        following view has a scene in each."""
+        scene = self.session.shared.scene
+        handles: list[Any] = []
+        if self.follow:
+            roots = [
+                hidden_root(scene, f"{lane.world_name}/s{stage_id}", handles) for lane in self.lanes
+            ]
+            scenes = [
+                MujocoScene(
+                    scene, lane.copy.model, f"{root}/live", include_static=self.include_static
+                )
+                for root, lane in zip(roots, self.lanes, strict=True)
+            ]
+            for live, lane in zip(scenes, self.lanes, strict=True):
+                paint(live, lane.color, self.tint)
+            return StageLayer(roots, scenes, {}, handles)
+        root = hidden_root(scene, f"{self.root}/s{stage_id}", handles)
+        live = MujocoScene(
+            scene,
+            self.lanes[0].copy.model,
+            f"{root}/live",
+            offsets=[lane.offset for lane in self.lanes],
+            include_static=self.include_static,
+            instance_colors=painted_copies([lane.color for lane in self.lanes], self.tint),
+        )
+        return StageLayer([root], [live], self.decorate_shared(scene, root, handles), handles)
+
+    def _display_layer(self, layer: StageLayer | None) -> None:
+        """Show the stage's layer in this browser (frames of its own of the layer's roots),
+        or the lanes' own copies (None)."""
+        per_lane = self.follow  # see `_build_layer`
+        for index, lane in enumerate(self.lanes):
+            root = layer.roots[index] if layer is not None and per_lane else None
+            lane.show_layer(self.scene, root, layer is not None)
+        self._drop_stage_frame()
+        if layer is not None and not per_lane:
+            self._stage_frame = self.scene.add_frame(
+                layer.roots[0], show_axes=False, visible=self.visible
+            )
+        self.on_display(layer is not None)
+
+    def _drop_stage_frame(self) -> None:
+        if self._stage_frame is not None:
+            with contextlib.suppress(Exception):  # the browser may have gone
+                self._stage_frame.remove()
+            self._stage_frame = None
+
+    def shared_extras(self) -> dict[str, Any] | None:
+        """The stage's shared extras (`decorate_shared`) for this browser to update: while
+        it leads the stage (None otherwise: another browser updates them, or there are
+        none)."""
+        player = self.player
+        if player is None or player.layer is None or not player.leads:
+            return None
+        return player.layer.extras
 
     def _frame(self, elapsed: float) -> None:
         if self.follow:
@@ -480,6 +596,8 @@ class MujocoView(View):
         with self.lock:
             for lane in self.lanes:
                 lane.set_visible(visible)
+            if self._stage_frame is not None:
+                self._stage_frame.visible = visible
             if self.player is not None:
                 self.player.set_playing(visible)
         if visible and self.lanes:

@@ -103,19 +103,7 @@ class PhotoFinishView(MujocoView):
                 position=centre,
             )
         )
-        # The bar's mesh starts at its node's origin, so scaling the node shortens the bar
-        # towards its left end: one message a frame, not a scale and a position.
-        box = trimesh.creation.box(extents=(BAR_LENGTH, 0.1, 0.012))
-        box.apply_translation((BAR_LENGTH / 2, 0.0, 0.0))
-        bar = lane.add(
-            scene.add_mesh_simple(
-                f"{lane.name}/bar",
-                vertices=np.asarray(box.vertices, dtype=np.float32),
-                faces=np.asarray(box.faces, dtype=np.uint32),
-                color=mix(color, (0, 0, 0), 0.1),
-                position=(BAR_START, BAR_Y, 0.008),
-            )
-        )
+        bar = lane.add(self._add_bar(scene, f"{lane.name}/bar", color))
         bar_label = lane.add(
             scene.add_label(
                 f"{lane.name}/bar_label",
@@ -126,6 +114,47 @@ class PhotoFinishView(MujocoView):
             )
         )
         self.markers[copy.index] = FinishMarkers(ghost, ghost_label, bar, bar_label)
+
+    @staticmethod
+    def _add_bar(scene, name: str, color) -> Any:
+        """A lane's countdown bar. Its mesh starts at its node's origin, so scaling the node
+        shortens the bar towards its left end: one message a frame, not a scale and a
+        position."""
+        box = trimesh.creation.box(extents=(BAR_LENGTH, 0.1, 0.012))
+        box.apply_translation((BAR_LENGTH / 2, 0.0, 0.0))
+        return scene.add_mesh_simple(
+            name,
+            vertices=np.asarray(box.vertices, dtype=np.float32),
+            faces=np.asarray(box.faces, dtype=np.uint32),
+            color=mix(color, (0, 0, 0), 0.1),
+            position=(BAR_START, BAR_Y, 0.008),
+        )
+
+    def decorate_shared(self, scene, root: str, handles: list[Any]) -> dict[str, Any]:
+        """Every lane's countdown bar in one batched mesh: a frame's bars, one message."""
+        box = trimesh.creation.box(extents=(BAR_LENGTH, 0.1, 0.012))
+        box.apply_translation((BAR_LENGTH / 2, 0.0, 0.0))
+        count = len(self.lanes)
+        bars = scene.add_batched_meshes_simple(
+            f"{root}/bars",
+            vertices=np.asarray(box.vertices, dtype=np.float32),
+            faces=np.asarray(box.faces, dtype=np.uint32),
+            batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (count, 1)),
+            batched_positions=np.array(
+                [np.add(lane.offset, (BAR_START, BAR_Y, 0.008)) for lane in self.lanes]
+            ),
+            batched_scales=np.ones((count, 3)),
+            batched_colors=np.array(
+                [mix(lane.color, (0, 0, 0), 0.1) for lane in self.lanes], dtype=np.uint8
+            ),
+            lod="off",
+        )
+        handles.append(bars)
+        return {"bars": bars, "fractions": np.ones(count)}
+
+    def on_display(self, shared: bool) -> None:
+        for lane in self.lanes:
+            lane.set_shown(self.markers[lane.copy.index].bar, not shared)
 
     def on_episode_end(self, lane: Lane) -> None:
         copy, markers = lane.copy, self.markers[lane.copy.index]
@@ -150,12 +179,22 @@ class PhotoFinishView(MujocoView):
             self.session.reframe(self.shot())  # the ghost's label came into sight
 
     def on_frame(self, elapsed: float) -> None:
-        for lane in self.lanes:
+        own = self.player is None or self.player.display is None  # this browser's own bars
+        for lane in self.lanes if own else []:
             copy, markers = lane.copy, self.markers[lane.copy.index]
-            fraction = max(copy.remaining, 0) / copy.time_limit
+            fraction = max(copy.remaining, 0) / copy.time_limit  # the step on screen
             if fraction != markers.fraction:
                 markers.fraction = fraction
                 markers.bar.scale = (max(fraction, 1e-4), 1.0, 1.0)
+        shared = self.shared_extras()
+        if shared is not None:  # the live steps, even while this browser replays
+            copies = [lane.copy for lane in self.lanes]
+            live = np.array([max(c.time_limit - c.step, 0) / c.time_limit for c in copies])
+            if not np.array_equal(live, shared["fractions"]):
+                shared["fractions"] = live
+                scales = np.ones((len(live), 3))
+                scales[:, 0] = np.maximum(live, 1e-4)
+                shared["bars"].batched_scales = scales
 
     def on_overlay(self) -> None:
         for lane in self.lanes:
