@@ -256,10 +256,11 @@ class LessonSet:
 
 
 def load_lessons(directory: Path | None = None) -> LessonSet:
-    """Every `*.md` lesson in the directory, in file-name order; bad ones as errors."""
+    """Every `*.md` lesson in the directory, in file-name order; bad ones as errors. A file
+    named in capitals (`INSTRUCTOR.md`) is notes, not a lesson."""
     directory = Path(directory) if directory is not None else LESSONS_DIR
     lessons, errors, seen = [], [], {}
-    for path in sorted(directory.glob("*.md")):
+    for path in sorted(p for p in directory.glob("*.md") if not p.stem.isupper()):
         try:
             lesson = parse_lesson(path)
         except LessonError as error:

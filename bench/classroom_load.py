@@ -10,8 +10,9 @@ finish and counts the frames that move it; a few real headless Chromium pages do
     python bench/classroom_load.py --clients 30 --profile /tmp/profiles          # where it goes
 
 One round per number of clients, then (`--soak S`) a fresh set of `--soak-clients` clients
-every minute for S seconds. Every round and minute measures, over one common window after
-every client has its first frame and a warm-up:
+for each minute of S seconds (a minute's window each, their joining on top). Every round and
+minute measures, over one common window after every client has its first frame and a
+warm-up:
 
 - `median_updates_per_s`, `min_updates_per_s`: frames that moved the scene, per client and
   second of the window (a client that stops receiving counts low, not absent);
@@ -41,6 +42,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -151,6 +153,8 @@ async def pupils(url: str, count: int, toggles: int) -> None:
     the first client is the latency probe instead of a counted one."""
     clients = [ProtocolClient(url, watch=PREFIX) for _ in range(count)]
     await asyncio.gather(*(client.connect() for client in clients))
+    # a crowd's pages take a while to be built: every client waits for its View control
+    await asyncio.gather(*(client.wait_for_gui("View", READY_SECONDS) for client in clients))
     asked = time.monotonic()
     await asyncio.gather(*(client.set("View", VIEW) for client in clients))
     done = asyncio.Event()
@@ -458,12 +462,11 @@ def main() -> None:
             rounds.append(row)
             if not args.json:
                 print(line_of(row), flush=True)
-        if args.soak:
-            end = time.monotonic() + args.soak
-            minute = 0
-            while time.monotonic() < end - 10:
-                minute += 1
-                seconds = min(60.0, end - time.monotonic())
+        # the soak: a minute's window per fresh set of clients, `--soak` seconds of windows in
+        # all (each set's joining comes on top)
+        for minute in range(1, math.ceil(args.soak / 60) + 1):
+            seconds = min(60.0, args.soak - 60 * (minute - 1))
+            if seconds >= 5:
                 row = run(args.soak_clients, f"soak-{minute:02d}", seconds, 0)
                 row["minute"] = minute
                 soak.append(row)

@@ -13,11 +13,15 @@ Both factories follow `tl probe`'s protocol (`tl_core/probe/protocol.py`):
 
     tl probe examples.cleanrl_ppo:make_buggy     # treats truncations as terminations
     tl probe examples.cleanrl_ppo:make_fixed     # bootstraps at truncations
+
+`PPO.update` (GAE and the clipped loss) is the one the assignment
+`lessons/assignments/reset_obs_ppo/` builds on; it steps a vector env in its own `rollout`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -74,8 +78,33 @@ class Agent(nn.Module):
         return action, probs.log_prob(action), probs.entropy(), self.critic(x)
 
 
+@dataclass
+class Rollout:
+    """One rollout of `num_steps` steps, each tensor indexed by step."""
+
+    obs: torch.Tensor
+    actions: torch.Tensor
+    logprobs: torch.Tensor
+    rewards: torch.Tensor
+    dones: torch.Tensor  # 1 where the step starts a new episode
+    values: torch.Tensor
+
+    @classmethod
+    def empty(cls, num_steps: int, obs_shape: torch.Size) -> Rollout:
+        return cls(
+            obs=torch.zeros((num_steps, *obs_shape)),
+            actions=torch.zeros(num_steps, dtype=torch.long),
+            logprobs=torch.zeros(num_steps),
+            rewards=torch.zeros(num_steps),
+            dones=torch.zeros(num_steps),
+            values=torch.zeros(num_steps),
+        )
+
+
 class PPO:
-    def __init__(self, env: gym.Env, gamma: float, bootstrap_truncations: bool, args=None):
+    def __init__(
+        self, env: gym.Env, gamma: float, bootstrap_truncations: bool, args: Args | None = None
+    ) -> None:
         self.env = env
         self.gamma = gamma
         self.bootstrap_truncations = bootstrap_truncations
@@ -85,10 +114,13 @@ class PPO:
         self.optimizer = torch.optim.Adam(
             self.agent.parameters(), lr=self.args.learning_rate, eps=1e-5
         )
-        observation, _ = env.reset()
-        self.next_obs = torch.tensor(observation, dtype=torch.float32)
+        self.next_obs = torch.tensor(self.first_observation(), dtype=torch.float32)
         self.next_done = torch.tensor(0.0)
         self.global_step = 0
+
+    def first_observation(self) -> Any:
+        observation, _ = self.env.reset()
+        return observation
 
     def value(self, observation) -> float:
         with torch.no_grad():
@@ -97,43 +129,47 @@ class PPO:
     def learn(self, steps: int) -> None:
         goal = self.global_step + steps
         while self.global_step < goal:
-            self.update(*self.rollout())
+            self.update(self.rollout())
 
-    def rollout(self):
-        args, env, agent = self.args, self.env, self.agent
-        obs = torch.zeros((args.num_steps, *self.next_obs.shape))
-        actions = torch.zeros(args.num_steps, dtype=torch.long)
-        logprobs = torch.zeros(args.num_steps)
-        rewards = torch.zeros(args.num_steps)
-        dones = torch.zeros(args.num_steps)
-        values = torch.zeros(args.num_steps)
-        for step in range(args.num_steps):
-            self.global_step += 1
-            obs[step] = self.next_obs
-            dones[step] = self.next_done
-            with torch.no_grad():
-                action, logprob, _, value = agent.get_action_and_value(self.next_obs)
-            values[step] = value.flatten()[0]
-            actions[step], logprobs[step] = action, logprob
-            observation, reward, terminated, truncated, _ = env.step(int(action))
-            rewards[step] = float(reward)
+    def act(self, batch: Rollout, step: int) -> int:
+        """Record the step's observation and the policy's action, log-probability and value."""
+        self.global_step += 1
+        batch.obs[step] = self.next_obs
+        batch.dones[step] = self.next_done
+        with torch.no_grad():
+            action, logprob, _, value = self.agent.get_action_and_value(self.next_obs)
+        batch.values[step] = value.flatten()[0]
+        batch.actions[step], batch.logprobs[step] = action, logprob
+        return int(action)
+
+    def bootstrap(self, observation) -> torch.Tensor:
+        """gamma * V(observation), what a truncation adds to its reward (equation 6)."""
+        with torch.no_grad():
+            value = self.agent.get_value(torch.tensor(observation, dtype=torch.float32))
+        return self.gamma * value.flatten()[0]
+
+    def rollout(self) -> Rollout:
+        batch = Rollout.empty(self.args.num_steps, self.next_obs.shape)
+        for step in range(self.args.num_steps):
+            action = self.act(batch, step)
+            observation, reward, terminated, truncated, _ = self.env.step(action)
+            batch.rewards[step] = float(reward)
             # the bug, alone: a timeout ends the GAE sum as a termination does, with nothing
             # after it
             done = terminated or truncated
             if self.bootstrap_truncations and truncated and not terminated:
                 # the fix: the task goes on past a timeout, so bootstrap from the final
                 # observation (not from the reset one that comes next)
-                final_obs = torch.tensor(observation, dtype=torch.float32)
-                with torch.no_grad():
-                    rewards[step] += self.gamma * agent.get_value(final_obs).flatten()[0]
+                batch.rewards[step] += self.bootstrap(observation)
             if done:
-                observation, _ = env.reset()
+                observation, _ = self.env.reset()
             self.next_obs = torch.tensor(observation, dtype=torch.float32)
             self.next_done = torch.tensor(float(done))
-        return obs, actions, logprobs, rewards, dones, values
+        return batch
 
-    def update(self, obs, actions, logprobs, rewards, dones, values) -> None:
+    def update(self, batch: Rollout) -> None:
         args, agent, gamma = self.args, self.agent, self.gamma
+        rewards, dones, values = batch.rewards, batch.dones, batch.values
         with torch.no_grad():
             next_value = agent.get_value(self.next_obs).flatten()[0]
             advantages = torch.zeros_like(rewards)
@@ -156,8 +192,10 @@ class PPO:
             np.random.shuffle(indices)
             for start in range(0, args.num_steps, minibatch_size):
                 mb = indices[start : start + minibatch_size]
-                _, newlogprob, entropy, newvalue = agent.get_action_and_value(obs[mb], actions[mb])
-                ratio = (newlogprob - logprobs[mb]).exp()
+                _, newlogprob, entropy, newvalue = agent.get_action_and_value(
+                    batch.obs[mb], batch.actions[mb]
+                )
+                ratio = (newlogprob - batch.logprobs[mb]).exp()
                 mb_advantages = advantages[mb]
                 mb_advantages = (mb_advantages - mb_advantages.mean()) / (
                     mb_advantages.std() + 1e-8

@@ -38,7 +38,8 @@ def test_the_shipped_lessons_load_in_order_without_errors():
     lessons = load_lessons()
     assert lessons.errors == []
     assert [lesson.id for lesson in lessons.lessons] == EXPECTED_ORDER
-    assert all(lesson.steps for lesson in lessons.lessons)
+    short = [lesson.id for lesson in lessons.lessons if len(lesson.steps) < 2]
+    assert short == [], f"lessons of fewer than 2 steps: {short}"
 
 
 @pytest.mark.parametrize("name", sorted(claims.CLAIMS))

@@ -162,8 +162,8 @@ class Stages:
         self, player: StageMember, key: Hashable, build_layer: Callable[[int], Layer] | None
     ) -> Stage:
         """The stage of `key`, `player` among its members (leaving the one it was on: what it
-        plays changed). With `build_layer`, the stage has its shared layer: built now by this
-        player if nobody has yet."""
+        plays changed). With `build_layer`, a stage of two members or more has its shared
+        layer: built now by this player if nobody has yet (kept until the stage empties)."""
         emptied = None
         with self._lock:
             if self._key_of.get(player) != key:
@@ -176,7 +176,9 @@ class Stages:
             stage = self._stages[key]
         if emptied is not None:
             _remove_layer(emptied)
-        if build_layer is not None and stage.layer is None:
+        # A layer for two members or more: one alone (a browser trying its own settings)
+        # draws into its own scene, and nobody else pays for its layer's meshes.
+        if build_layer is not None and stage.layer is None and len(stage.members) > 1:
             stage.layer = build_layer(stage.id)  # on the clock's thread: one builder at a time
             with self._lock:
                 if self._stages.get(key) is not stage:  # emptied meanwhile

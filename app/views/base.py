@@ -15,6 +15,8 @@ import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, ClassVar
 
+from viser import GuiCheckboxHandle
+
 from app.binding import BoundRun, RunBinding
 from app.estimates import training_estimate
 from app.exports import ExportPanel, Table
@@ -111,7 +113,9 @@ class View:
         self.status = gui.add_markdown("*status:* starting")
         self.training_note = gui.add_markdown("")
         for control in self.setting_controls():
-            control.on_update(lambda _event: self.settings_changed())
+            # a dragged slider sends a value per step: it settles first; a toggle is one click
+            settle = 0.0 if isinstance(control, GuiCheckboxHandle) else SETTLE_SECONDS
+            control.on_update(lambda _event, settle=settle: self.settings_changed(settle))
         buttons.on_click(lambda event: self._button(event.target.value))
 
     def setting_controls(self) -> list[Any]:
@@ -206,11 +210,13 @@ class View:
             for variant in self.variants()
         }
 
-    def settings_changed(self) -> None:
+    def settings_changed(self, settle: float = SETTLE_SECONDS) -> None:
+        """Request the runs of the new settings once they have not changed for `settle`
+        seconds."""
         with self.lock:
             if self._settle is not None:
                 self._settle.cancel()
-            self._settle = threading.Timer(SETTLE_SECONDS, self.request_runs)
+            self._settle = threading.Timer(settle, self.request_runs)
             self._settle.daemon = True
             self._settle.start()
 
