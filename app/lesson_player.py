@@ -126,6 +126,11 @@ class LessonPlayer:
     # -- drawing --------------------------------------------------------------------------------
 
     def _show_position(self) -> None:
+        # the page changes step at once: no heading of the new step beside the old answer
+        with self.session.client.atomic():
+            self._draw_position()
+
+    def _draw_position(self) -> None:
         lesson = self.lesson
         has_lesson = lesson is not None
         title = next((t for t, item in self.titles.items() if item is lesson), NO_LESSON)
@@ -144,13 +149,13 @@ class LessonPlayer:
             return
         step = lesson.steps[self.step]
         count = len(lesson.steps)
+        self.answer.visible = False  # the last step's, revealed or not, goes first
         self.heading.content = f"**Step {self.step + 1} of {count}: {step.title}**"
         self.progress.value = round(100.0 * (self.step + 1) / count, 1)
         self.text.content = render(step.text)
         self.try_this.content = f"**Try this:** {render(step.try_this)}" if step.try_this else ""
         self.question.content = f"**Question:** {render(step.question)}" if step.question else ""
         self.answer.content = f"**Answer:** {render(step.answer)}" if step.answer else ""
-        self.answer.visible = False
         self.reveal.visible = bool(step.answer)
 
     def _apply_step(self) -> None:

@@ -1,8 +1,9 @@
 """Browsers that play the same thing share one layer of the server-level scene.
 
-A real `tl serve`: two protocol clients open the photo finish and a third another view. The
-photo finish's poses reach both watchers from the server-level scene (owner ""), under one
-hidden root that each watcher shows with a visible frame of its own; the third client gets
+A real `tl serve`: two protocol clients open the photo finish and a third another view. Once
+both watchers play the same policies, the photo finish's poses reach both from the
+server-level scene (owner ""), under one hidden root that each shows with a visible frame of
+its own; the third client gets
 the same server-level messages but no frame of its own, so its page draws none of it. Then
 two real Chromium pages on the photo finish both animate (the shared hoppers are drawn in
 each), and a page that leaves the view stops showing them.
@@ -11,6 +12,7 @@ each), and a page that leaves the view stops showing them.
 from __future__ import annotations
 
 import re
+import time
 
 from tests.dashboard_support import canvas_image, changed_fraction, choose_view, open_dashboard
 from tests.viser_client import ProtocolClient, run_coroutine
@@ -20,28 +22,39 @@ OTHER = "Learning curves (Figs. 3, 6, 7)"  # no 3D scene of its own
 ROOT = re.compile(r"^/views/photo-finish/s(\d+)$")
 
 
-async def classroom(url: str) -> list[ProtocolClient]:
+async def classroom(url: str) -> tuple[list[ProtocolClient], list[int]]:
+    """Two watchers and a bystander, until both watchers show one layer (a fresh server adds
+    the shipped runs to its store first: until both play the same policies they are on
+    different stages), then a few seconds more."""
     clients = [ProtocolClient(url) for _ in range(3)]
     for client in clients:
         await client.connect()
     await clients[0].set("View", PHOTO_FINISH)
     await clients[1].set("View", PHOTO_FINISH)
     await clients[2].set("View", OTHER)
-    for _ in range(24):  # the shipped agents are in the store, the hoppers play
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        for client in clients:
+            await client.receive(0.25)
+        shown = [roots(watcher, shared=False) for watcher in clients[:2]]
+        if shown[0] and shown[0] == shown[1]:
+            break
+    marks = [len(client.frames) for client in clients]  # from here: the layer as it plays
+    for _ in range(16):
         for client in clients:
             await client.receive(0.25)
     for client in clients:
         await client.close()
-    return clients
+    return clients, marks
 
 
-def messages(client: ProtocolClient) -> list[dict]:
-    return [message for _, batch in client.frames for message in batch]
+def messages(client: ProtocolClient, since: int = 0) -> list[dict]:
+    return [message for _, batch in client.frames[since:] for message in batch]
 
 
 def roots(client: ProtocolClient, shared: bool) -> dict[str, bool]:
-    """The stage roots in this client's stream, with their visibility: the server-level
-    scene's (`shared`, owner "") or the client's own."""
+    """The stage roots in this client's stream that still stand, with their visibility:
+    the server-level scene's (`shared`, owner "") or the client's own."""
     seen: dict[str, bool] = {}
     for message in messages(client):
         name = str(message.get("name", ""))
@@ -50,34 +63,36 @@ def roots(client: ProtocolClient, shared: bool) -> dict[str, bool]:
                 seen[name] = bool(message["visible"])
             elif message["type"] == "FrameMessage":
                 seen.setdefault(name, True)
+            elif message["type"] == "RemoveSceneNodeMessage":
+                seen.pop(name, None)
     return seen
 
 
 def test_watchers_get_one_shared_layer_and_show_it_with_a_frame_of_their_own(server):
-    first, second, other = run_coroutine(classroom(server.url), timeout=240)
+    (first, second, other), marks = run_coroutine(classroom(server.url), timeout=300)
     for client in (first, second, other):
         assert client.errors == []
     shared = roots(first, shared=True)
     assert shared and not any(shared.values()), shared  # hidden in the server-level scene
     assert roots(second, shared=True) == shared
     (root,) = roots(first, shared=False)  # the one layer both watchers show
-    for watcher in (first, second):
+    for watcher, mark in zip((first, second), marks, strict=False):
         assert roots(watcher, shared=False) == {root: True}
         poses = [
             m
-            for m in messages(watcher)
+            for m in messages(watcher, mark)
             if m["type"] == "SceneNodeUpdateMessage" and str(m["name"]).startswith(root + "/live")
         ]
         assert len(poses) > 50 and {m.get("owner") for m in poses} == {""}
         own_poses = [
             m
-            for m in messages(watcher)
+            for m in messages(watcher, mark)
             if m["type"] == "SceneNodeUpdateMessage"
             and "/live/" in str(m["name"])
             and "batched_positions" in m.get("updates", {})
             and m.get("owner") != ""
         ]
-        assert own_poses == []  # nothing posed per browser
+        assert own_poses == []  # nothing posed per browser once they share the layer
     assert roots(other, shared=False) == {}  # its page draws none of it
 
 
