@@ -8,6 +8,7 @@ import threading
 import viser
 
 from app.classroom import Classroom
+from app.playback.governor import GOVERNOR
 from app.session import ClientSession
 from tl_core.runs import RunManager
 
@@ -69,6 +70,7 @@ class Dashboard:
         self._stopping = threading.Event()
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
+        GOVERNOR.watch(self.server.get_event_loop())
         # The shipped checkpoints become finished runs of the store, so what they show is
         # reused at once; in the background, since loading them imports torch.
         self.static_ready = threading.Event()
@@ -130,6 +132,7 @@ class Dashboard:
             self.sessions.clear()
         for session in sessions:
             session.close()
+        GOVERNOR.stop(self.server.get_event_loop())
         self.server.stop()
         self.manager.close()
         self._stopped.set()

@@ -11,14 +11,18 @@ finish and counts the frames that move it; a few real headless Chromium pages do
 
 One round per number of clients, then (`--soak S`) a fresh set of `--soak-clients` clients
 for each minute of S seconds (a minute's window each, their joining on top). Every round and
-minute measures, over one common window after every client has its first frame and a
-warm-up:
+minute measures over one common window after every client has its first frame and a
+warm-up: `--warmup` seconds for a soak minute, and for a round `--warmup-per-client` seconds
+per client (at least `--warmup`), since the pages of a crowd that joins at once are still
+being built for a while after their first frames (100 pages: over a minute on 2 cores):
 
 - `median_updates_per_s`, `min_updates_per_s`: frames that moved the scene, per client and
   second of the window (a client that stops receiving counts low, not absent);
 - `server_cpu_percent` and `server_cpu_ms_per_client_frame`: the server process's CPU over
   the window, in all, and per frame delivered to a client;
 - `server_rss_mib` at the window's end, and `errors` (a closed connection, no first frame);
+- `pages_saying_busy`: the clients whose page said, at the window's end, that the server
+  lowered the frame rate (app/playback/governor.py);
 
 With `--latency N` (default 20; 0: none) one more client toggles the view's "Compare" box N
 times during each round of 30 clients or more and times how long the page waits for the
@@ -33,7 +37,8 @@ machine also runs the server, the training and the browsers).
 Goals (2 cores, `--browsers 0`): 30 clients at 40 or more updates per second each, at most
 0.2 ms of server CPU per client-frame, a soak whose minute 10 is within 10% of minute 1 and
 whose RSS grows less than 50 MiB, no errors, 100 clients at 20 or more updates per second
-each (or the frame rate lowered evenly, and said), a toggle's change on the page within
+each (or the frame rate lowered evenly, every client at 75% of the median or more, and
+every page saying so), a toggle's change on the page within
 200 ms (median) and 500 ms (95th percentile) under 30 clients.
 """
 
@@ -57,12 +62,15 @@ sys.path.insert(0, str(ROOT))
 
 from bench.profile_summary import top_functions  # noqa: E402
 from tests.dashboard_support import ServeProcess, choose_view, launch_chromium  # noqa: E402
-from tests.viser_client import ProtocolClient  # noqa: E402
+from tests.viser_client import ProtocolClient, said_at  # noqa: E402
 
 VIEW = "Hopper photo finish (Fig. 5)"
 PREFIX = "/views/photo-finish"
 READY_SECONDS = 90.0  # for every client of a round to get its first frame
 LATENCY_TIMEOUT = 5.0  # seconds a toggle may wait for the scene to change
+BUSY_NOTE = "the server is busy"  # what a page says when the server lowers the frame rate
+PLAYING_NOTE = "*playing:*"  # ... in the view's note on what it plays
+EVEN = 0.75  # a rate lowered evenly: every client gets at least this share of the median
 
 
 # -- the server, sampled ---------------------------------------------------------------------
@@ -151,7 +159,10 @@ async def pupils(url: str, count: int, toggles: int) -> None:
     """`count` clients open the view and print "ready"; the parent answers with the window
     (start and end, monotonic seconds); they print what they received in it. With `toggles`,
     the first client is the latency probe instead of a counted one."""
-    clients = [ProtocolClient(url, watch=PREFIX) for _ in range(count)]
+    clients = [
+        ProtocolClient(url, watch=PREFIX, listen_for=BUSY_NOTE, listen_in=PLAYING_NOTE)
+        for _ in range(count)
+    ]
     await asyncio.gather(*(client.connect() for client in clients))
     # a crowd's pages take a while to be built: every client waits for its View control
     await asyncio.gather(*(client.wait_for_gui("View", READY_SECONDS) for client in clients))
@@ -176,6 +187,7 @@ async def pupils(url: str, count: int, toggles: int) -> None:
         {
             "frames": sum(start <= t <= end for t in client.watched),
             "first_frame_seconds": wait,
+            "said_busy": said_at(client.heard, end),
             "errors": client.errors + ([] if wait is not None else ["no frame in time"]),
         }
         for client, wait in zip(counted, first[1:] if toggles else first, strict=True)
@@ -250,6 +262,7 @@ def measure(
     processes = [spawn_pupils(serve.url, size) for size in sizes]
     if toggles:
         processes.append(spawn_pupils(serve.url, 2, toggles))  # the probe, and one more
+        sizes.append(1)  # clients counted
     window: list[float] = []
     browser_rates: list[float] = []
     browsers_ready = threading.Event()
@@ -269,21 +282,22 @@ def measure(
     end = start + seconds
     window += [start, end]
     for process in processes:
-        process.stdin.write(f"{start} {end}\n")
-        process.stdin.flush()
+        try:
+            process.stdin.write(f"{start} {end}\n")
+            process.stdin.flush()
+        except BrokenPipeError:  # it died joining: its clients count as errors below
+            pass
     spy = None
     if profile is not None:
         time.sleep(max(0.0, start - time.monotonic()))
         spy = py_spy(serve.process.pid, seconds, profile / f"{name}.txt")
     results, latencies, client_cpu = [], [], 0.0
-    for process in processes:
+    for process, size in zip(processes, sizes, strict=True):
         out, _ = process.communicate(timeout=seconds + warmup + READY_SECONDS + 60)
         lines = [line for line in out.splitlines() if line.startswith("{")]
         report = json.loads(lines[-1]) if lines else {}
-        results += report.get(
-            "results",
-            [{"frames": 0, "first_frame_seconds": None, "errors": ["client process failed"]}],
-        )
+        failed = {"frames": 0, "first_frame_seconds": None, "errors": ["client process failed"]}
+        results += report.get("results", [failed] * size)
         latencies += report.get("latencies", [])
         client_cpu += report.get("cpu", 0.0)
     if thread is not None:
@@ -304,6 +318,7 @@ def measure(
         "server_rss_mib": round(sampler.rss_at(end), 1),
         "errors": len(errors),
         "error_samples": errors[:3],
+        "pages_saying_busy": sum(bool(r.get("said_busy")) for r in results),
         "slowest_first_frame_s": max(
             (r["first_frame_seconds"] for r in results if r["first_frame_seconds"] is not None),
             default=None,
@@ -388,8 +403,12 @@ def goals(rounds: list[dict], soak: list[dict]) -> dict:
             )
     if 100 in by_clients:
         row = by_clients[100]
-        verdicts["100 clients: each at 20 updates/s, or the rate lowered for all"] = (
-            row["min_updates_per_s"] >= 20
+        lowered_evenly = (
+            row["pages_saying_busy"] == row["clients"]
+            and row["min_updates_per_s"] >= EVEN * row["median_updates_per_s"] > 0
+        )
+        verdicts["100 clients: each at 20 updates/s, or the rate lowered for all, and said"] = (
+            row["min_updates_per_s"] >= 20 or lowered_evenly
         )
     if soak:
         summary = soak_summary(soak)
@@ -414,6 +433,12 @@ def main() -> None:
     parser.add_argument("--latency", type=int, default=20, help="toggles per round of 30+")
     parser.add_argument("--per-process", type=int, default=10, help="protocol clients each")
     parser.add_argument("--warmup", type=float, default=5.0)
+    parser.add_argument(
+        "--warmup-per-client",
+        type=float,
+        default=0.9,
+        help="a round's warm-up: this many seconds per client, at least --warmup",
+    )
     parser.add_argument("--profile", type=Path, help="py-spy each window into this folder")
     parser.add_argument("--json", action="store_true", help="one JSON object on stdout")
     parser.add_argument(
@@ -432,6 +457,8 @@ def main() -> None:
         parser.error(f"--clients takes numbers separated by commas, not {args.clients!r}")
     if min(counts) < 1 or args.seconds <= 0 or args.soak < 0 or args.soak_clients < 1:
         parser.error("clients, seconds and soak clients must be positive, soak not negative")
+    if args.warmup < 0 or args.warmup_per_client < 0:
+        parser.error("the warm-ups must not be negative")
     directory = Path(tempfile.mkdtemp(prefix="tl-load-"))
     store = directory / "runs.sqlite"
     serve = ServeProcess(store, workers=1)
@@ -448,7 +475,10 @@ def main() -> None:
             browsers=browsers,
             seconds=seconds,
             per_process=args.per_process,
-            warmup=args.warmup,
+            # a round measures a settled class: a crowd's pages are built for a while after
+            # every client's first frame; the soak's minutes measure a class that keeps
+            # changing, so their windows start soon after the joining
+            warmup=args.warmup if name.startswith("soak") else warmup_of(count, args),
             toggles=args.latency if count >= 30 and not name.startswith("soak") else 0,
             profile=args.profile,
             name=name,
@@ -498,6 +528,10 @@ def main() -> None:
         raise SystemExit(1 if problems else 0)
 
 
+def warmup_of(clients: int, args: argparse.Namespace) -> float:
+    return max(args.warmup, args.warmup_per_client * clients)
+
+
 def line_of(row: dict) -> str:
     latency = row.get("latency_ms", {})
     said = (
@@ -509,6 +543,7 @@ def line_of(row: dict) -> str:
         f"browsers {row['browsers_updates_per_s']}; server CPU {row['server_cpu_percent']:.0f}%, "
         f"{row['server_cpu_ms_per_client_frame']} ms per client-frame, RSS "
         f"{row['server_rss_mib']:.0f} MiB; clients' CPU {row['client_cpu_percent']:.0f}%; "
+        f"pages saying the server is busy {row['pages_saying_busy']}; "
         f"errors {row['errors']}{said}; server {'up' if row['alive'] else 'DOWN'}"
     )
 

@@ -62,6 +62,20 @@ def reshapes(batch: list[dict[str, Any]], prefix: str) -> bool:
     )
 
 
+def page_text(message: dict[str, Any]) -> str:
+    """The text a GUI message puts on the page (a markdown's content, new or updated, which
+    an update carries as `_markdown`), or ''."""
+    fields = {**message.get("props", {}), **message.get("updates", {})}
+    texts = [fields.get(key) for key in ("content", "_markdown")]
+    return " ".join(text for text in texts if isinstance(text, str))
+
+
+def said_at(heard: list[tuple[float, bool]], when: float) -> bool:
+    """Whether the page's text last heard before `when` held what was listened for."""
+    said = [holds for at, holds in heard if at <= when]
+    return bool(said) and said[-1]
+
+
 def moves(batch: list[dict[str, Any]], prefix: str) -> bool:
     """Whether a batch moves a scene node whose name starts with `prefix`."""
     return any(
@@ -101,6 +115,11 @@ class ProtocolClient:
     watch: str | None = None
     watched: list[float] = field(default_factory=list)
     reshaped: list[float] = field(default_factory=list)
+    # With `listen_for` set: (time, whether it holds `listen_for`) for every text of the page
+    # (a markdown's content, new or updated) that starts with `listen_in` (every text if '').
+    listen_for: str | None = None
+    listen_in: str = ""
+    heard: list[tuple[float, bool]] = field(default_factory=list)
 
     async def connect(self) -> None:
         socket_url = self.url.replace("http://", "ws://").replace("https://", "wss://")
@@ -129,6 +148,11 @@ class ProtocolClient:
                 self.watched.append(time.monotonic())
             if reshapes(batch, self.watch):
                 self.reshaped.append(time.monotonic())
+        if self.listen_for is not None:
+            for message in batch:
+                text = page_text(message)
+                if text and text.startswith(self.listen_in):
+                    self.heard.append((time.monotonic(), self.listen_for in text))
         for message in batch:
             if message["type"] == "NotificationShowMessage":
                 props = message.get("props", {})

@@ -6,7 +6,9 @@
 - `sharing`: the players of one scene in several browsers share one simulation (leader and
   mirrors);
 - `replay`: the end of the copies' last finished episodes played again;
-- `clock`: the one thread that plays every started player.
+- `clock`: the one thread that plays every started player;
+- `governor`: the share of its own frame rate every player plays at, lowered for all alike
+  while the server's event loop falls behind (the pages say so).
 """
 
 from app.playback.player import PolicyPlayer

@@ -28,7 +28,8 @@ frame is drawn. That also keeps a classroom fast: a frame wakes the server's eve
 not once per message (a wake-up from another thread costs a system call and a hand-over of the
 GIL).
 
-Every started player is played by one thread, `CLOCK` (see `app.playback.clock`). Players that
+Every started player is played by one thread, `CLOCK` (see `app.playback.clock`), at the
+share of its frame rate that `GOVERNOR` allows (see `app.playback.governor`). Players that
 play the same thing share one simulation (see `app.playback.sharing`). With `share(build,
 on_display)` they also share what they draw: the stage's leader poses one layer of nodes in
 the server-level scene for all of them (`app.playback.stage_layer`), and the other players,
@@ -53,6 +54,7 @@ import mujoco
 
 from app.mujoco_viser import MujocoScene
 from app.playback.clock import CLOCK
+from app.playback.governor import GOVERNOR
 from app.playback.playing_copy import (
     CopyHook,
     EpisodeEnd,
@@ -297,8 +299,10 @@ class PolicyPlayer:
             return None
         if now < self._next_frame:
             return self._next_frame
+        scale = GOVERNOR.scale  # the share of its own rate it plays at: all browsers alike
+        longest = 2 * max(self.frame_seconds, self.mirror_seconds) / scale
         last = self._last_frame
-        elapsed = 0.0 if last is None else min(now - last, MAX_FRAME_SECONDS)
+        elapsed = 0.0 if last is None else min(now - last, max(MAX_FRAME_SECONDS, longest))
         self._last_frame = now
         try:
             self.frame(elapsed)
@@ -308,7 +312,7 @@ class PolicyPlayer:
             self._closed.set()
             return None
         mirroring = self.display is not None and not self.leads
-        period = self.mirror_seconds if mirroring else self.frame_seconds
+        period = (self.mirror_seconds if mirroring else self.frame_seconds) / scale
         self._next_frame = max(self._next_frame + period, now)
         return self._next_frame
 

@@ -33,6 +33,7 @@ from app.exports import Table
 from app.framing import Label as FramedLabel
 from app.framing import Shot, box, direction
 from app.mujoco_viser import MujocoScene
+from app.playback.governor import GOVERNOR
 from app.playback.player import MIRROR_HZ, PolicyPlayer
 from app.playback.playing_copy import PlayingCopy
 from app.playback.stage_layer import StageLayer, hidden_root
@@ -521,6 +522,9 @@ class MujocoView(View):
                 "\n".join(lines[:1] if compact else [*lines, *self.status_lines(lane.copy)])
             )
         note = "*playing:* " + "; ".join(self.title_line(lane.copy) for lane in self.lanes)
+        busy = GOVERNOR.note(1.0 / self.player.frame_seconds) if self.player else ""
+        if busy:
+            note += f"  \n*{busy}*"
         if note != self.playing_note.content:
             self.playing_note.content = note
         self.on_overlay()
