@@ -91,6 +91,14 @@ PRESET_KEYS = {
         "a7434b9f94fd7653e1bf1647",
         "f60857a890e3d7aa3cf781cc",
     ),
+    "last-moment-reinforce": (  # REINFORCE has no PEB: standard and ta only
+        "f4848ac0e497a78ff523d3ef",
+        "b5ebe6afe335a9624180c0ff",
+    ),
+    "two-goal-gridworld-reinforce": (
+        "f7353a6089710b2d9216e229",
+        "7314524e43946c4ac60d9f3b",
+    ),
     "last-moment": (
         "99f2884028ca019f27ae3bc4",
         "e5cabf8e67e56be6fd3678e8",
@@ -177,7 +185,7 @@ def test_every_preset_keeps_its_run_keys():
         config = backend_pinned(preset.config)
         keys = tuple(
             specs_for(name, preset.kind, config, Switches.parse(agent), [0])[0].key
-            for agent in AGENTS
+            for agent in AGENTS[: len(pinned)]
         )
         assert keys == pinned, name
 

@@ -20,7 +20,7 @@ from app.views.learning_curves import (
 from tests.dashboard_support import choose_view, open_dashboard, save_page, wait_until_status
 from tl_core.analysis.seeds import aggregate_curves
 from tl_core.presets import get_preset, resolve
-from tl_core.time_limits import PEB, STANDARD
+from tl_core.time_limits import PEB, STANDARD, TIME_AWARE
 
 TITLE = "Learning curves (Figs. 3, 6, 7)"
 
@@ -201,12 +201,15 @@ def test_fig7_trains_one_group_per_agent_and_buffer_size_over_the_presets_30_see
     groups = bare_view("Fig. 7: experience replay", seeds=30).specs()
     capacities = (100, 1000, 10000, 100000)
     assert list(groups) == [
-        f"{variant.label}, buffer {n}" for variant in (STANDARD, PEB) for n in capacities
+        f"{variant.label}, buffer {n}"
+        for variant in (STANDARD, PEB, TIME_AWARE)
+        for n in capacities
     ]
     for label, specs in groups.items():
         assert [spec.seed for spec in specs] == list(range(30))
         assert {spec.config["replay_capacity"] for spec in specs} == {int(label.split()[-1])}
         assert {spec.config["peb"] for spec in specs} == {label.startswith("PEB")}
+        assert {spec.config["time_aware"] for spec in specs} == {label.startswith("TA")}
         assert {spec.preset for spec in specs} == {"difficult-gridworld-replay"}
 
 
@@ -259,7 +262,7 @@ def test_fig7_shows_a_panel_per_agent_and_a_curve_per_buffer_size(server, browse
     page = open_view(browser, server)
     page.get_by_role("combobox", name="Experiment").click()
     page.get_by_role("option", name="Fig. 7: experience replay", exact=True).click()
-    wait_until_status(page, "24 done", timeout=180)  # 8 groups x 3 seeds x 30,000 steps
+    wait_until_status(page, "36 done", timeout=300)  # 12 groups x 3 seeds x 30,000 steps
     page.wait_for_timeout(1500)
     save_page(page, "learning-curves-replay")
     legend = legend_texts(page)
@@ -267,5 +270,6 @@ def test_fig7_shows_a_panel_per_agent_and_a_curve_per_buffer_size(server, browse
     plot = page.locator(".js-plotly-plot")
     assert plot.get_by_text("Standard: without PEB").count() == 1
     assert plot.get_by_text("with PEB", exact=True).count() == 1
+    assert plot.get_by_text("TA: the remaining time in the table").count() == 1
     assert page.get_by_text("larger buffers learn slower").count() == 1
     page.close()

@@ -10,10 +10,15 @@ left" (all zeros), rows 1..T are the stack of MDPs of section 2.
 - `time_unaware_lambda_values`: the same for a learner of lambda-returns (TD(0) to Monte
   Carlo, GAE's value targets), with each treatment of a truncation.
 - `last_moment_time_unaware_optimum`: the best stochastic policy without the time (2.1).
+- `best_stationary_policy`: the same for any tabular model, by exact natural policy
+  gradient (a local optimum): what a time-unaware policy-gradient learner aims at.
+- `epsilon_greedy_fixed_point`: the time-unaware fixed point under an epsilon-greedy
+  behaviour around a given greedy policy.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from dataclasses import dataclass
 from typing import Literal
@@ -156,6 +161,45 @@ def time_unaware_fixed_point(
     raise NotConverged("the time-unaware fixed point did not converge")
 
 
+def epsilon_greedy(q: np.ndarray, epsilon: float) -> np.ndarray:
+    """The behaviour policy[s, a]: a uniformly random action with probability epsilon, else
+    the greedy one of q (the first of equal values)."""
+    uniform = np.full(q.shape, 1.0 / q.shape[-1])
+    return epsilon * uniform + (1.0 - epsilon) * greedy(q)
+
+
+@dataclass(frozen=True)
+class BehaviourFixedPoint:
+    q: np.ndarray  # Q[s, a], the time-unaware fixed point under `behaviour`
+    behaviour: np.ndarray  # policy[s, a], epsilon-greedy around a fixed greedy policy
+
+
+def epsilon_greedy_fixed_point(
+    model: TabularModel,
+    time_limit: int,
+    gamma: float,
+    epsilon: float,
+    around: np.ndarray | None = None,
+) -> BehaviourFixedPoint:
+    """The time-unaware fixed point (`time_unaware_fixed_point`, section 2.2) under a behaviour
+    that is epsilon-greedy around the greedy policy of the table `around[s, a]`; by default the
+    fixed point of random actions, what the standard agent learns with the presets.
+
+    Which states an episode reaches late, and so the perceived chance of a timeout in each,
+    depends on the behaviour: epsilon = 1 is random actions (the presets), epsilon = 0 follows
+    the greedy policy only. The greedy policy is held fixed rather than followed to a
+    self-consistent pair: in the Two-Goal Gridworld at T=3 "the behaviour epsilon-greedy
+    around its own fixed point's greedy policy" cycles for epsilon < 1.
+    """
+    if not 0.0 <= epsilon <= 1.0:
+        raise ValueError(f"epsilon must be in [0, 1], got {epsilon}")
+    if around is None:
+        around = time_unaware_fixed_point(model, uniform_policy(model), time_limit, gamma)
+    behaviour = epsilon_greedy(around, epsilon)
+    q = time_unaware_fixed_point(model, behaviour, time_limit, gamma)
+    return BehaviourFixedPoint(q, behaviour)
+
+
 AtTruncation = Literal["stop", "bootstrap", "reset"]
 AT_TRUNCATION: tuple[AtTruncation, ...] = ("stop", "bootstrap", "reset")
 
@@ -262,3 +306,97 @@ def last_moment_time_unaware_optimum(
     if fine_returns[i] > returns[best] + 1e-15:
         return StochasticOptimum(float(fine[i]), float(fine_returns[i]))
     return StochasticOptimum(float(grid[best]), float(returns[best]))
+
+
+@dataclass(frozen=True)
+class StationaryOptimum:
+    """A time-unaware stochastic policy[s, a], its values V[tau, s] under the time limit and
+    its expected return from the start distribution (equation 2)."""
+
+    policy: np.ndarray
+    values: np.ndarray
+    value: float
+    iterations: int
+
+
+def stationary_policy_gradient(
+    model: TabularModel, policy: np.ndarray, time_limit: int, gamma: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The exact policy gradient of a time-unaware `policy[s, a]` under the time limit.
+
+    With Q[tau, s, a] = R(s, a) + gamma sum_s2 P(s2 | s, a) V[tau - 1, s2] (equation 2), the
+    start-state objective J = sum_s0 start(s0) V[T, s0] has, for softmax preferences theta,
+        dJ / dtheta[s, a] = sum_tau gamma^(T - tau) d[tau, s] pi(a | s) A[tau, s, a],
+    with d the visit distribution (`visit_distribution`) and A = Q - V. Returns the
+    visit-weighted advantage A_rho[s, a] = sum_tau gamma^(T - tau) d[tau, s] A[tau, s, a] /
+    rho(s), the weights rho(s) = sum_tau gamma^(T - tau) d[tau, s], and V[tau, s].
+    """
+    values = evaluate_policy(model, policy, time_limit, gamma, time_aware=False)
+    q = model.expected_rewards + gamma * np.einsum("sat,kt->ksa", _continuation(model), values)
+    advantages = q[:-1] - values[1:, :, None]  # row k: tau = k + 1
+    visits = visit_distribution(model, policy, time_limit)[1:]
+    discount = gamma ** (time_limit - np.arange(1, time_limit + 1))
+    weighted = (discount[:, None] * visits)[..., None] * advantages
+    rho = (discount[:, None] * visits).sum(0)
+    mean_advantage = weighted.sum(0) / np.where(rho > 0, rho, 1.0)[:, None]
+    return mean_advantage, rho, values
+
+
+def best_stationary_policy(
+    model: TabularModel,
+    time_limit: int,
+    gamma: float,
+    step: float = 1.0,
+    tol: float = 1e-10,
+    max_iterations: int = 5_000,
+    starts: tuple[np.ndarray, ...] | None = None,
+) -> StationaryOptimum:
+    """The best stochastic time-unaware policy for the time-limited objective (equation 2), as
+    found by exact natural policy gradient ascent on softmax preferences.
+
+    What a time-unaware policy-gradient learner (REINFORCE without the time) converges to: the
+    policy pi(a | s), the same at every remaining time, with the largest expected return from
+    the start distribution. Each iteration evaluates the policy exactly by finite-horizon
+    dynamic programming over the remaining time and moves theta[s, a] by `step` times the
+    visit-weighted advantage (`stationary_policy_gradient`), the natural gradient of a
+    tabular softmax policy. It stops at a stationary point (no gradient term above `tol`),
+    when an iteration gains less than `tol` of return, or after `max_iterations`.
+
+    Limits: J is not concave in the policy, so this is a local optimum; it starts from the
+    uniform policy and from each of `starts` (policies[s, a]; by default the greedy policies
+    of the time-limited optimum at the first step and of the time-unlimited optimum, softened)
+    and keeps the best. Deterministic optima are approached, never reached (theta grows
+    without bound): their value is met to within `tol`-sized terms. States never visited
+    keep their start. At T=2, gamma=1 in the Last Moment problem it finds P(jump) = 0.5,
+    value 0.25, as `last_moment_time_unaware_optimum` does by grid search.
+    """
+    if starts is None:
+        uniform = uniform_policy(model)
+        candidates = [backward_induction(model, time_limit, gamma)[time_limit]]
+        with np.errstate(all="ignore"), contextlib.suppress(NotConverged):
+            candidates.append(value_iteration(model, min(gamma, 0.999)))
+        starts = tuple(0.5 * uniform + 0.5 * greedy(q) for q in candidates)
+    best: StationaryOptimum | None = None
+    for start in (uniform_policy(model), *starts):
+        found = _ascend(model, time_limit, gamma, np.log(start), step, tol, max_iterations)
+        if best is None or found.value > best.value:
+            best = found
+    assert best is not None
+    return best
+
+
+def _ascend(model, time_limit, gamma, preferences, step, tol, max_iterations):
+    previous = -np.inf
+    iteration = 0
+    while iteration < max_iterations:
+        iteration += 1
+        policy = np.exp(preferences - preferences.max(-1, keepdims=True))
+        policy /= policy.sum(-1, keepdims=True)
+        advantage, rho, values = stationary_policy_gradient(model, policy, time_limit, gamma)
+        value = float(start_value(model, values[time_limit]))
+        # the vanilla gradient's terms: all vanish at a stationary point
+        if np.abs(rho[:, None] * policy * advantage).max() < tol or value - previous < tol:
+            break
+        previous = value
+        preferences = preferences + step * advantage
+    return StationaryOptimum(policy, values, value, iteration)

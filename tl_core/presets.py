@@ -27,17 +27,33 @@ class PresetError(ValueError):
     """A preset name or an override that cannot be used; the message says why."""
 
 
+TABULAR_ALGORITHMS = ("qlearning", "reinforce")
+
+
 @dataclass(frozen=True, kw_only=True)
 class TabularExperiment(QLearningConfig):
-    """Tabular Q-learning on one of the tabular environments (sections 2.1-2.3, 3.1, 3.4)."""
+    """A tabular learner on one of the tabular environments (sections 2.1-2.3, 3.1, 3.4):
+    Q-learning (`tl_core.agents.qlearning`) or REINFORCE (`tl_core.agents.reinforce`, where
+    a step is one update from `n_envs` whole episodes and `step_size` its learning rate)."""
 
     env_id: str
     steps: int
     eval_every: int = 0  # 0: about 20 points on the learning curve
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    algorithm: str = "qlearning"  # one of TABULAR_ALGORITHMS
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.algorithm not in TABULAR_ALGORITHMS:
+            raise ValueError(
+                f"algorithm must be one of {', '.join(TABULAR_ALGORITHMS)}, not {self.algorithm!r}"
+            )
+        if self.algorithm == "reinforce" and (self.peb or self.replay_capacity):
+            # a PresetError: `--agent peb` is a choice of the user's, not a broken config
+            raise PresetError(
+                "REINFORCE learns from whole episodes' returns: it has no value to bootstrap "
+                "from (no PEB) and no replay buffer; use --agent standard or ta"
+            )
         if not 1 <= self.steps <= 1_000_000_000:
             raise ValueError(f"steps must be in 1..1,000,000,000, got {self.steps}")
         if self.eval_every < 0:
@@ -151,6 +167,35 @@ register(
             steps=2000,
             **DECAYING,
             n_envs=256,
+        ),
+    )
+)
+# REINFORCE: batches of 64 episodes, learning rate 1 / sqrt(update). Its time-unaware
+# policy reaches the best stochastic one (P(jump) = 0.5 at T=2, within 0.01 for the ten
+# paper seeds) in 400 updates, well under a second.
+REINFORCE = {"algorithm": "reinforce", "step_size": 1.0, "step_size_decay": 0.5, "n_envs": 64}
+register(
+    Preset(
+        "last-moment-reinforce",
+        "The Last Moment problem (2.1) with tabular REINFORCE: softmax policy, gamma=1; "
+        "time-unaware it can only randomise (P(jump) = 0.5 at T=2, never for T>2).",
+        TabularExperiment(
+            env_id="tl/LastMoment-v0", time_limit=3, gamma=1.0, steps=400, **REINFORCE
+        ),
+    )
+)
+register(
+    Preset(
+        "two-goal-gridworld-reinforce",
+        "The Two-Goal Gridworld (Fig. 1) with tabular REINFORCE: T=3, gamma=0.99; the "
+        "time-unaware policy approaches the best stochastic stationary one.",
+        TabularExperiment(
+            env_id="tl/TwoGoalGridworld-v0",
+            time_limit=3,
+            gamma=0.99,
+            steps=600,
+            **{**REINFORCE, "step_size_decay": 0.0},  # a constant rate: its optimum is nearly
+            # deterministic, approached as the preferences grow
         ),
     )
 )

@@ -9,13 +9,17 @@ from app.colors import VARIANT_COLORS
 
 
 def p_jump_figure(
-    curves: list[tuple[str, np.ndarray | None, np.ndarray]], time_limit: int
+    curves: list[tuple[str, np.ndarray | None, np.ndarray]],
+    time_limit: int,
+    colors: dict[str, tuple[int, int, int]] | None = None,
 ) -> go.Figure:
-    """Learned (solid) and exact (dashed) P(jump) per remaining time, one colour per agent."""
+    """Learned (solid) and exact (dashed) P(jump) per remaining time, one colour per agent
+    (`colors` by label, else the switches' colours)."""
     figure = go.Figure()
     taus = np.arange(1, time_limit + 1)
+    colors = {**VARIANT_COLORS, **(colors or {})}
     for label, learned, correct in curves:
-        r, g, b = VARIANT_COLORS.get(label, (80, 80, 80))
+        r, g, b = colors.get(label, (80, 80, 80))
         colour = f"rgb({r},{g},{b})"
         figure.add_trace(
             go.Scatter(

@@ -1,5 +1,6 @@
-"""One Last Moment episode as it is played in the scene: the greedy policy of a learned table,
-one step at a time, and the text written above the agent."""
+"""One Last Moment episode as it is played in the scene: the greedy policy of a learned table
+(or an action drawn from a learned stochastic policy), one step at a time, and the text
+written above the agent."""
 
 from __future__ import annotations
 
@@ -8,10 +9,22 @@ import numpy as np
 from tl_core.envs.last_moment import JUMP, STATE_A, STATE_B
 
 
+def table_row(table: np.ndarray, time_aware: bool, state: int, remaining: int) -> np.ndarray:
+    """The entries of `state` with `remaining` steps left, per action."""
+    return table[remaining, state] if time_aware else table[state]
+
+
 def greedy_action(table: np.ndarray, time_aware: bool, state: int, remaining: int) -> int:
     """The greedy action of a learned table in `state` with `remaining` steps left."""
-    row = table[remaining, state] if time_aware else table[state]
-    return int(np.argmax(row))
+    return int(np.argmax(table_row(table, time_aware, state, remaining)))
+
+
+def drawn_action(
+    policy: np.ndarray, time_aware: bool, state: int, remaining: int, uniform: float
+) -> int:
+    """An action drawn from a stochastic `policy` (probabilities) with a uniform in [0, 1)."""
+    cumulative = np.cumsum(table_row(policy, time_aware, state, remaining))
+    return int(min(np.searchsorted(cumulative, uniform, side="right"), len(cumulative) - 1))
 
 
 def episode_text(episode: Episode) -> str:
@@ -38,9 +51,12 @@ class Episode:
         self.move_started = 0.0
 
     def step(self, table: np.ndarray, time_aware: bool, now: float) -> None:
-        """Take the greedy action of `table`: a jump from A to B (+1), or a stay in place (0 in
-        A, −1 in the trap B), animated from `now`."""
-        action = greedy_action(table, time_aware, self.state, self.remaining)
+        """Take the greedy action of `table` (`take`)."""
+        self.take(greedy_action(table, time_aware, self.state, self.remaining), now)
+
+    def take(self, action: int, now: float) -> None:
+        """A jump from A to B (+1), or a stay in place (0 in A, −1 in the trap B), animated
+        from `now`."""
         if self.state == STATE_A and action == JUMP:
             self.state, self.last_reward, self.move = STATE_B, 1.0, "jump"
         else:

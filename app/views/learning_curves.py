@@ -99,11 +99,14 @@ EXPERIMENTS = (
     CurveExperiment(
         "Fig. 7: experience replay",
         "difficult-gridworld-replay",
-        (STANDARD, PEB),
+        (STANDARD, PEB, TIME_AWARE),
         "return",
         lambda config: "greedy policy's return (exact)",
         "**What to look at:** without PEB, larger buffers learn slower (their old transitions "
-        "hold timeouts that no longer happen); with PEB the buffer size barely matters.",
+        "hold timeouts that no longer happen); with PEB the buffer size barely matters. The "
+        "time-aware agent (not in the paper's figure) stores the remaining time with each "
+        "transition, so no target is stale, but its table has 201 rows of the grid to fill: "
+        "within this budget it rarely reaches the goal.",
         sweep_label="buffer",
     ),
     *(
@@ -160,7 +163,12 @@ DEFAULT_EXPERIMENT = "Two-Goal Gridworld"
 SWEEP_MAX_SEEDS = 30  # Fig. 7 averages 30 seeds
 CURVE_ASPECTS = (0.8, 0.66)  # height / width of the plot, compact and large
 SWEEP_ASPECTS = (1.3, 0.9)  # two panels, one above the other
-PANEL_TITLES = {"Standard": "Standard: without PEB", "PEB": "with PEB"}
+SWEEP_PANEL_ASPECT = (0.5, 0.3)  # each panel's share, with more than two (fits 1280x720)
+PANEL_TITLES = {
+    "Standard": "Standard: without PEB",
+    "PEB": "with PEB",
+    "TA": "TA: the remaining time in the table",
+}
 
 
 # -- mean ± standard error over seeds -------------------------------------------------------------
@@ -249,7 +257,11 @@ def curve_figure(
     grid = {"showgrid": True, "gridcolor": "#e5e5e5"}
     figure.update_xaxes(nticks=6, **grid)
     figure.update_xaxes(title_text=x_title, row=rows, col=1)
-    figure.update_yaxes(title_text=y_title, zeroline=False, **grid)
+    figure.update_yaxes(zeroline=False, **grid)
+    # more than two short panels: one title for the axis, on the middle one, not a title each
+    # running into its neighbours
+    titled = {"row": (rows + 1) // 2, "col": 1} if rows > 2 else {}
+    figure.update_yaxes(title_text=y_title, **titled)
     # Explicit ranges: one scale for every panel, and none kept from an earlier figure
     # (plotly.js may keep a stale autorange of linked axes when a figure is replaced).
     x_range, y_range = data_ranges([line.curve for panel in panels for line in panel.lines])
@@ -363,7 +375,18 @@ class LearningCurvesView(View):
             v.label for v in self.compare_variants
         )
         self.note.content = self.experiment.note
-        self.plot_window.hold(self.plot, SWEEP_ASPECTS if sweep else CURVE_ASPECTS)
+        self.plot_window.hold(self.plot, self._aspects())
+
+    def _aspects(self) -> tuple[float, float]:
+        if not self.experiment.sweep_label:
+            return CURVE_ASPECTS
+        panels = len(self.variants()) if self.compare_box.value else 1
+        if panels <= 2:
+            return SWEEP_ASPECTS
+        return (SWEEP_PANEL_ASPECT[0] * panels, SWEEP_PANEL_ASPECT[1] * panels)
+
+    def on_settings(self) -> None:
+        self.plot_window.hold(self.plot, self._aspects())  # Compare: one panel, or several
 
     # -- runs: one group per agent, or per (agent, swept value) for Fig. 7 ----------------------
 

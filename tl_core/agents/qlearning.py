@@ -22,8 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from tl_core import exact
+from tl_core.agents.tabular_sampling import ModelSampler, table_row, table_times
 from tl_core.envs.tabular import TabularModel
-from tl_core.time_limits import SwitchedConfig, remaining_steps, td_target
+from tl_core.time_limits import SwitchedConfig, td_target
 
 RANDOM_CHUNK = 512
 # Bounds that keep a mistyped setting from eating the machine's memory (a classroom server
@@ -80,7 +81,7 @@ class QLearningConfig(SwitchedConfig):
 
 def check_table_size(model: TabularModel, config: QLearningConfig, n_seeds: int) -> None:
     """Refuse tables that would not fit in memory, with the reason."""
-    times = config.time_limit + 1 if config.time_aware else 1
+    times = table_times(config.time_limit, config.time_aware)
     entries = n_seeds * (times * model.n_states * model.n_actions + config.replay_capacity)
     if entries > MAX_TABLE_ENTRIES:
         raise ValueError(
@@ -99,7 +100,7 @@ class VectorQLearning:
         self.config = config
         self.seeds = tuple(int(s) for s in seeds)
         n_seeds, n_envs = len(self.seeds), config.n_envs
-        self.n_times = config.time_limit + 1 if config.time_aware else 1
+        self.n_times = table_times(config.time_limit, config.time_aware)
         shape = (n_seeds, self.n_times, model.n_states, model.n_actions)
         check_table_size(model, config, n_seeds)
         self.q = np.full(shape, config.q_init, dtype=np.float64)
@@ -117,16 +118,14 @@ class VectorQLearning:
         self._draws = n_envs * self._per_step + (config.replay_batch if replaying else 0)
         self._uniforms = np.empty((n_seeds, RANDOM_CHUNK, self._draws))
         self._cursor = RANDOM_CHUNK
-        self._cumulative = np.cumsum(model.transitions, axis=-1)
-        self._start_cumulative = np.cumsum(model.start)
-        self._next_state = model.transitions.argmax(-1) if model.is_deterministic else None
+        self._sampler = ModelSampler(model)
         self.steps = 0
         self.updates = 0
         self._returns_sum = np.zeros(n_seeds)  # of the episodes finished since the last take
         self._returns_count = np.zeros(n_seeds, dtype=np.int64)
         self._running_return = np.zeros((n_seeds, n_envs))  # undiscounted, the paper's score
         self.elapsed = np.zeros((n_seeds, n_envs), dtype=np.int64)
-        self.state = self._sample_start(self._next_uniforms()[..., 2])
+        self.state = self._sampler.start(self._next_uniforms()[..., 2])
         if replaying:
             capacity = config.replay_capacity
             self._buffer = {
@@ -156,17 +155,11 @@ class VectorQLearning:
     def _replay_uniforms(self) -> np.ndarray:
         return self._uniforms[:, self._cursor - 1, self.config.n_envs * self._per_step :]
 
-    def _sample_start(self, u: np.ndarray) -> np.ndarray:
-        states = np.searchsorted(self._start_cumulative, u, side="right")
-        return np.minimum(states, self.model.n_states - 1)
-
     # -- the agent ----------------------------------------------------------------------------
 
     def time_index(self, elapsed: np.ndarray) -> np.ndarray:
         """The table row: the remaining time T - t for a TA agent, always 0 otherwise."""
-        if self.config.time_aware:
-            return remaining_steps(elapsed, self.config.time_limit)
-        return np.zeros_like(elapsed)
+        return table_row(elapsed, self.config.time_limit, self.config.time_aware)
 
     def _act(self, u: np.ndarray, time: np.ndarray) -> np.ndarray:
         n_actions = self.model.n_actions
@@ -178,13 +171,6 @@ class VectorQLearning:
         ties = table[rows] == self._greedy_value[rows][..., None]
         greedy = np.argmax(ties * u[..., 4 : 4 + n_actions], axis=-1)  # uniform among ties
         return np.where(u[..., 3] < self.config.epsilon, random_action, greedy)
-
-    def _transition(self, u: np.ndarray, action: np.ndarray) -> np.ndarray:
-        if self._next_state is not None:
-            return self._next_state[self.state, action]
-        cumulative = self._cumulative[self.state, action]
-        states = (cumulative <= u[..., 1, None]).sum(-1)
-        return np.minimum(states, self.model.n_states - 1)
 
     def _rows(self, seed_rows, time, state):
         """Flat row numbers into the table viewed as [seeds * times * states, actions]."""
@@ -229,7 +215,7 @@ class VectorQLearning:
         u = self._next_uniforms()
         time = self.time_index(self.elapsed)
         action = self._act(u, time)
-        next_state = self._transition(u, action)
+        next_state = self._sampler.transition(self.state, action, u[..., 1])
         reward = self.model.rewards[self.state, action, next_state]
         terminated = self.model.terminal[next_state]
         self.elapsed += 1
@@ -246,7 +232,7 @@ class VectorQLearning:
         done = terminated | truncated
         self.state = next_state
         if done.any():
-            self.state[done] = self._sample_start(u[..., 2][done])
+            self.state[done] = self._sampler.start(u[..., 2][done])
             self.elapsed[done] = 0
             self._returns_sum += np.where(done, self._running_return, 0.0).sum(-1)
             self._returns_count += done.sum(-1)
@@ -303,6 +289,10 @@ class VectorQLearning:
         """One-hot greedy policy per seed: [seeds, tau, S, A] (TA) or [seeds, S, A]."""
         q = self.q if self.config.time_aware else self.q[:, 0]
         return exact.greedy(q)
+
+    def evaluate(self) -> np.ndarray:
+        """The exact return of the policy each seed learned: its greedy one."""
+        return self.evaluate_greedy()
 
     def evaluate_greedy(self, time_limit: int | None = None, gamma: float | None = None):
         """Exact expected return of each seed's greedy policy from the start distribution."""

@@ -22,6 +22,7 @@ ALGORITHM_VERSIONS = {"tabular": "qlearning-1", "ppo": "ppo-2"}
 # Options added after runs were stored, and the value that does what the code did before
 # them: at that value they stay out of the key, so every stored run keeps its key.
 KEY_NEUTRAL_DEFAULTS: dict[str, Any] = {
+    "algorithm": "qlearning",
     "anneal_learning_rate": False,
     "clip_value_loss": False,
     "normalize_rewards": False,
