@@ -13,6 +13,7 @@ if TYPE_CHECKING:
     import viser
 
     from app.framing import Shot
+    from app.lessons import Verdict
     from tl_core.runs import RunManager
 
 
@@ -71,6 +72,18 @@ class LessonHost(Protocol):
         """The teacher moved: bring the following students to this lesson and step."""
         ...
 
+    def answered(self, lesson_id: str, step: int, verdict: Verdict) -> None:
+        """This browser checked its answer to a step's exercise (a student's counts)."""
+        ...
+
+    def class_answers(self, lesson_id: str, step: int) -> dict[str, tuple[int, bool]]:
+        """The students' answers to a step's exercise: answer -> (how many, whether right)."""
+        ...
+
+    def pause_students(self, paused: bool) -> None:
+        """The teacher pauses (or resumes) every student's page."""
+        ...
+
 
 class ClassroomMember(Protocol):
     """What the classroom needs from each browser's session."""
@@ -81,4 +94,12 @@ class ClassroomMember(Protocol):
 
     def follow_teacher(self, lesson_id: str | None, step: int) -> None:
         """Show the teacher's lesson and step, unless this browser explores on its own."""
+        ...
+
+    def class_answers_changed(self, lesson_id: str, step: int) -> None:
+        """A student answered this step's exercise (the teacher's table follows)."""
+        ...
+
+    def set_paused(self, paused: bool) -> None:
+        """The teacher paused or resumed the class."""
         ...

@@ -14,6 +14,12 @@ A lesson file is
     try = "..."                          # a "try this" prompt (optional)
     question = "..."                     # a question (optional) ...
     answer = "..."                       # ... whose answer is revealed on demand
+    [steps.exercise]                     # a prediction the page checks (optional)
+    prompt = "The best time-unaware P(jump) at T=2?"
+    kind = "number"                      # or "choice", with choices = ["0", "0.5", "1"]
+    claim = "last_moment_p_jump_t2"      # the code that computes the answer
+    tolerance = 0.01                     # optional; by default 1% of the answer, at least 0.01
+    explain = "..."                      # shown once the answer is checked
     [numbers]
     "0.25" = "last_moment_value_t2"      # a number written in the text, and its claim
     +++
@@ -22,8 +28,11 @@ A lesson file is
     Text, with {{claim:last_moment_p_jump_t2}} where a computed number goes.
 
 Every number the text states is either such a placeholder or listed under `[numbers]` with
-the claim (`tl_core.claims`) that checks it. A malformed file is reported with its file and
-line; the other lessons load.
+the claim (`tl_core.claims`) that checks it. An exercise's answer is never typed in: its claim
+computes it. A choice exercise's choices are numbers (`choices = ["2", "4"]`), or words with
+the number each stands for (`choices = ["terminated", "truncated"]`, `values = [1, 2]`): the
+right choice is the one whose number is the claim's, and exactly one must be. A malformed file
+is reported with its file and line; the other lessons load.
 """
 
 from __future__ import annotations
@@ -51,10 +60,96 @@ PLACEHOLDER = re.compile(r"\{\{claim:([a-z0-9_]+)\}\}")
 ID = re.compile(r"^[a-z0-9][a-z0-9-]*$")
 
 
+EXERCISE_KINDS = ("number", "choice")
+EXERCISE_KEYS = {"prompt", "kind", "claim", "explain", "choices", "values", "tolerance"}
+RELATIVE_TOLERANCE, SMALLEST_TOLERANCE = 0.01, 0.01  # a number's default tolerance
+FRACTION = re.compile(r"^\s*([-+]?\d+(?:\.\d*)?)\s*/\s*(\d+(?:\.\d*)?)\s*$")
+
+
 class LessonError(ValueError):
     def __init__(self, path: Path, line: int, message: str) -> None:
         super().__init__(f"{path}:{line}: {message}")
         self.path, self.line, self.message = path, line, message
+
+
+@dataclass(frozen=True)
+class Verdict:
+    right: bool
+    given: str  # the answer as the class tally shows it: "0.5", or the choice's label
+
+
+@dataclass(frozen=True)
+class Exercise:
+    """A prediction the page checks: a number, or one of a few choices, computed by a claim."""
+
+    prompt: str
+    kind: str  # "number" or "choice"
+    claim: str  # the `tl_core.claims` function that computes the answer
+    explain: str = ""
+    choices: tuple[str, ...] = ()
+    values: tuple[float, ...] = ()  # the number each choice stands for
+    given_tolerance: float | None = None
+
+    @property
+    def answer(self) -> float:
+        return float(claims.CLAIMS[self.claim].compute())
+
+    @property
+    def tolerance(self) -> float:
+        if self.given_tolerance is not None:
+            return self.given_tolerance
+        return max(SMALLEST_TOLERANCE, RELATIVE_TOLERANCE * abs(self.answer))
+
+    def matches(self, value: float) -> bool:
+        return abs(value - self.answer) <= self.tolerance
+
+    @property
+    def right_choice(self) -> str | None:
+        """The label of the choice whose number is the claim's (None for a number)."""
+        right = [c for c, v in zip(self.choices, self.values, strict=True) if self.matches(v)]
+        return right[0] if len(right) == 1 else None
+
+    def answer_text(self) -> str:
+        return self.right_choice or f"{self.answer:.4g}"
+
+    def check(self, given: str) -> Verdict:
+        """A typed number or a chosen label, judged; a ValueError says what is wrong with it."""
+        if self.kind == "choice":
+            if given not in self.choices:
+                raise ValueError("choose one of the answers first")
+            return Verdict(given == self.right_choice, given)
+        value = parse_number(given)
+        return Verdict(self.matches(value), f"{value:.4g}")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "prompt": self.prompt,
+            "kind": self.kind,
+            "choices": list(self.choices),
+            "values": list(self.values),
+            "answer": self.answer,
+            "tolerance": self.tolerance,
+            "right_choice": self.right_choice,
+            "claim": self.claim,
+            "explain": self.explain,
+        }
+
+
+def parse_number(text: str) -> float:
+    """A typed answer: "0.25", "-1", "2/3" or "50%"; a ValueError for anything else."""
+    text = text.strip().replace("−", "-")
+    fraction = FRACTION.match(text)
+    try:
+        if fraction:
+            return float(fraction.group(1)) / float(fraction.group(2))
+        if text.endswith("%"):
+            return float(text[:-1]) / 100
+        value = float(text)
+    except (ValueError, ZeroDivisionError):
+        raise ValueError(f"{text!r} is not a number: type one such as 0.25, -1 or 2/3") from None
+    if value != value or value in (float("inf"), float("-inf")):
+        raise ValueError("type a finite number")
+    return value
 
 
 @dataclass(frozen=True)
@@ -67,6 +162,13 @@ class Step:
     try_this: str = ""
     question: str = ""
     answer: str = ""
+    exercise: Exercise | None = None
+
+    @property
+    def texts(self) -> tuple[str, ...]:
+        """Every piece of the step's prose, the exercise's included."""
+        extra = (self.exercise.prompt, self.exercise.explain) if self.exercise else ()
+        return (self.text, self.try_this, self.question, self.answer, *extra)
 
 
 @dataclass(frozen=True)
@@ -92,6 +194,7 @@ class Lesson:
                     "options": s.options,
                     "try": s.try_this,
                     "question": s.question,
+                    "exercise": s.exercise.as_dict() if s.exercise else None,
                 }
                 for s in self.steps
             ],
@@ -99,8 +202,51 @@ class Lesson:
 
 
 def render(text: str) -> str:
-    """The text with every claim placeholder replaced by the code's number."""
-    return PLACEHOLDER.sub(lambda match: claims.value(match.group(1)), text)
+    """The text with every claim placeholder replaced by the code's number, and its `$math$`
+    written out as plain symbols in a code span (the page renders no LaTeX)."""
+    text = PLACEHOLDER.sub(lambda match: claims.value(match.group(1)), text)
+    parts = CODE.split(text)  # code (odd parts) keeps its dollars
+    return "".join(
+        part if index % 2 else MATH.sub(lambda match: f"`{math_as_text(match.group(1))}`", part)
+        for index, part in enumerate(parts)
+    )
+
+
+MATH = re.compile(r"(?<![\\$])\$([^$\n]+)\$")
+CODE = re.compile(r"(```.*?```|`[^`\n]*`)", re.DOTALL)
+LATEX_SYMBOLS = {
+    r"\gamma": "γ",
+    r"\tau": "τ",
+    r"\lambda": "λ",
+    r"\varepsilon": "ε",
+    r"\epsilon": "ε",
+    r"\pi": "π",
+    r"\infty": "∞",
+    r"\times": "×",
+    r"\cdot": "·",
+    r"\leq": "≤",
+    r"\le": "≤",
+    r"\geq": "≥",
+    r"\ge": "≥",
+    r"\neq": "≠",
+    r"\approx": "≈",
+    r"\max": "max",
+    r"\min": "min",
+    r"\,": "",
+    r"\;": " ",
+}
+SUPERSCRIPTS = str.maketrans("0123456789", "⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def math_as_text(latex: str) -> str:
+    """The little LaTeX the lessons use, as plain text: γ for \\gamma, v̂ for \\hat v, p² for
+    p^2, s_final for s_{final}."""
+    text = re.sub(r"\\hat\s*\{?(\w)\}?", "\\1\u0302", latex)
+    for command in sorted(LATEX_SYMBOLS, key=len, reverse=True):
+        text = re.sub(re.escape(command) + r"(?![a-zA-Z])", LATEX_SYMBOLS[command], text)
+    text = re.sub(r"\^\{?(\d+)\}?", lambda m: m.group(1).translate(SUPERSCRIPTS), text)
+    text = re.sub(r"([\^_])\{([^{}]*)\}", r"\1\2", text)
+    return text.replace("\\", "")
 
 
 def _line_of(source: str, needle: str, occurrence: int = 0, start: int = 0) -> int:
@@ -142,7 +288,8 @@ def parse_lesson(path: Path) -> Lesson:
     steps = []
     for index, step in enumerate(steps_meta):
         line = _line_of(source, "[[steps]]", index)
-        steps.append(_step(path, line, index, step, sections))
+        exercise_line = _exercise_line(source, index, line)
+        steps.append(_step(path, line, index, step, sections, exercise_line))
     if len(sections) != len(steps):
         extra = [title for title in sections if title not in {s.title for s in steps}]
         raise LessonError(
@@ -162,7 +309,7 @@ def parse_lesson(path: Path) -> Lesson:
                 f"unknown claim {name!r} for the number {number}",
             )
     for step in steps:
-        for text in (step.text, step.try_this, step.question, step.answer):
+        for text in step.texts:
             for name in PLACEHOLDER.findall(text):
                 if name not in claims.CLAIMS:
                     raise LessonError(
@@ -189,7 +336,99 @@ def _sections(body: str, first_line: int) -> dict[str, tuple[str, int]]:
     return sections
 
 
-def _step(path: Path, line: int, index: int, step: Any, sections) -> Step:
+def _exercise_line(source: str, step_index: int, step_line: int) -> int:
+    """The line of a step's `[steps.exercise]` table (or `exercise =`), else the step's."""
+    start = 0
+    for _ in range(step_index + 1):
+        start = source.find("[[steps]]", start) + 1
+    following = source.find("[[steps]]", start)
+    stop = following if following >= 0 else len(source)
+    for needle in ("[steps.exercise]", "exercise ="):
+        found = source.find(needle, start, stop)
+        if found >= 0:
+            return source.count("\n", 0, found) + 1
+    return step_line
+
+
+def _exercise(path: Path, line: int, title: str, table: Any) -> Exercise:
+    def fail(message: str) -> LessonError:
+        return LessonError(path, line, f"step {title!r}: the exercise {message}")
+
+    if not isinstance(table, dict):
+        raise fail("must be a table")
+    unknown = sorted(set(table) - EXERCISE_KEYS)
+    if unknown:
+        raise fail(f"has an unknown key {unknown[0]!r}; keys: {', '.join(sorted(EXERCISE_KEYS))}")
+    for key in ("prompt", "kind", "claim"):
+        if not isinstance(table.get(key), str) or not table[key].strip():
+            raise fail(f"needs a {key!r}")
+    if not isinstance(table.get("explain", ""), str):
+        raise fail("'explain' must be text")
+    kind, name = table["kind"], table["claim"]
+    if kind not in EXERCISE_KINDS:
+        raise fail(f"kind must be one of {', '.join(EXERCISE_KINDS)}, not {kind!r}")
+    if name not in claims.CLAIMS:
+        raise fail(f"names an unknown claim {name!r}")
+    tolerance = table.get("tolerance")
+    if tolerance is not None and (
+        isinstance(tolerance, bool) or not isinstance(tolerance, int | float) or tolerance < 0
+    ):
+        raise fail("tolerance must be a number of at least 0")
+    choices, values = _choices(table, kind, fail)
+    exercise = Exercise(
+        table["prompt"],
+        kind,
+        name,
+        table.get("explain", ""),
+        choices,
+        values,
+        None if tolerance is None else float(tolerance),
+    )
+    try:
+        answer = exercise.answer
+    except Exception as error:  # a claim that cannot be computed here (missing data)
+        raise fail(f"cannot be answered: {name} fails ({type(error).__name__}: {error})") from None
+    if kind == "choice" and exercise.right_choice is None:
+        right = [c for c, v in zip(choices, values, strict=True) if exercise.matches(v)]
+        raise fail(
+            f"needs exactly one choice worth {name} = {answer:g}, not {len(right)}"
+            + (f" ({', '.join(right)})" if right else "")
+        )
+    return exercise
+
+
+def _choices(table: dict, kind: str, fail) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    choices, values = table.get("choices"), table.get("values")
+    if kind == "number":
+        if choices is not None or values is not None:
+            raise fail("of kind 'number' takes no choices")
+        return (), ()
+    if (
+        not isinstance(choices, list)
+        or len(choices) < 2
+        or not all(isinstance(c, str) and c for c in choices)
+    ):
+        raise fail("of kind 'choice' needs choices, a list of at least two labels")
+    if len(set(choices)) != len(choices):
+        raise fail("has the same choice twice")
+    if values is None:
+        try:
+            values = [parse_number(choice) for choice in choices]
+        except ValueError:
+            message = "has choices that are not numbers: give each one's number in values"
+            raise fail(message) from None
+    if (
+        not isinstance(values, list)
+        or len(values) != len(choices)
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in values)
+    ):
+        raise fail("needs one number in values for each choice")
+    return tuple(choices), tuple(float(v) for v in values)
+
+
+def _step(
+    path: Path, line: int, index: int, step: Any, sections, exercise_line: int | None = None
+) -> Step:
     if not isinstance(step, dict):
         raise LessonError(path, line, "a step must be a table")
     title = step.get("title")
@@ -237,6 +476,9 @@ def _step(path: Path, line: int, index: int, step: Any, sections) -> Step:
             raise LessonError(path, line, f"step {title!r}: {key} must be text")
     if texts["answer"] and not texts["question"]:
         raise LessonError(path, line, f"step {title!r}: an answer needs a question")
+    exercise = None
+    if "exercise" in step:
+        exercise = _exercise(path, exercise_line or line, title, step["exercise"])
     return Step(
         title,
         sections[title][0],
@@ -246,6 +488,7 @@ def _step(path: Path, line: int, index: int, step: Any, sections) -> Step:
         texts["try"],
         texts["question"],
         texts["answer"],
+        exercise,
     )
 
 
@@ -293,7 +536,7 @@ def unchecked_numbers(lesson: Lesson) -> list[str]:
     mapped = {normalise_number(number) for number in lesson.numbers}
     found = []
     for step in lesson.steps:
-        for text in (step.text, step.try_this, step.question, step.answer):
+        for text in step.texts:
             found += [n for n in stated_numbers(text) if normalise_number(n) not in mapped]
     return sorted(set(found))
 

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
 
     from app.classroom import Classroom
     from app.framing import Shot
+    from app.lessons import Verdict
     from app.views.base import View
     from tl_core.runs import RunManager
 
@@ -78,6 +79,8 @@ class ClientSession:
                 lesson_id, step = self.teacher_position()
                 if lesson_id is not None:
                     self.follow_teacher(lesson_id, step)
+            if self.classroom.paused:
+                self.set_paused(True)
 
     def _build(self, first_view: str) -> None:
         gui = self.client.gui
@@ -241,6 +244,25 @@ class ClientSession:
         player = self.player
         if player is not None and player.following:
             player.go(lesson_id, step, driven=True)
+
+    def answered(self, lesson_id: str, step: int, verdict: Verdict) -> None:
+        if self.classroom is not None and self.is_student:
+            self.classroom.record_answer(self, lesson_id, step, verdict)
+
+    def class_answers(self, lesson_id: str, step: int) -> dict[str, tuple[int, bool]]:
+        return self.classroom.tally(lesson_id, step) if self.classroom is not None else {}
+
+    def pause_students(self, paused: bool) -> None:
+        if self.classroom is not None and self.is_teacher:
+            self.classroom.set_paused(paused)
+
+    def class_answers_changed(self, lesson_id: str, step: int) -> None:
+        if self.player is not None:
+            self.player.class_answers_changed(lesson_id, step)
+
+    def set_paused(self, paused: bool) -> None:
+        if self.player is not None:
+            self.player.set_paused(paused)
 
     def close(self) -> None:
         if self.classroom is not None:

@@ -6,6 +6,13 @@ from playwright.sync_api import expect
 from app.lessons import load_lessons, render
 from app.views import view_title
 from tests.dashboard_support import choose_option, open_dashboard, save_page
+from tests.lesson_support import (
+    check_choice,
+    check_number,
+    exercise_step,
+    go_to_step,
+    open_page,
+)
 
 LESSONS = load_lessons().lessons
 
@@ -57,4 +64,39 @@ def test_a_step_applies_its_settings_to_the_view(server, browser, lesson):
     assert page.get_by_label("Time-aware (TA)").is_checked()
     assert not page.get_by_label("Compare").is_checked()
     assert first_line(lesson.steps[1].text) in page.content()
+    page.close()
+
+
+def test_an_exercise_is_checked_wrong_then_right_through_the_page(server, browser):
+    number, lesson, index = exercise_step("time-limits-and-the-return", "number")
+    exercise = lesson.steps[index].exercise
+    page = open_page(browser, server.url)
+    go_to_step(page, number, lesson, index)
+    page.get_by_text("Predict, then check").wait_for(timeout=10_000)
+    assert page.get_by_text("the answer is").count() == 0  # predict first
+
+    check_number(page, "not a number")
+    page.get_by_text("is not a number").wait_for(timeout=5_000)
+
+    check_number(page, f"{exercise.answer + 10 * exercise.tolerance + 1:g}")
+    verdict = page.locator("p", has_text="Not quite")
+    verdict.wait_for(timeout=5_000)
+    assert f"the answer is {exercise.answer_text()}" in verdict.inner_text()
+
+    check_number(page, f"{exercise.answer:g}")
+    page.get_by_text(f"Right: {exercise.answer_text()}").wait_for(timeout=5_000)
+    assert page.get_by_text("Not quite").count() == 0
+    page.close()
+
+
+def test_a_choice_exercise_is_checked_through_the_page(server, browser):
+    number, lesson, index = exercise_step("state-aliasing-and-value-leakage", "choice")
+    exercise = lesson.steps[index].exercise
+    wrong = next(choice for choice in exercise.choices if choice != exercise.right_choice)
+    page = open_page(browser, server.url)
+    go_to_step(page, number, lesson, index)
+    check_choice(page, wrong)
+    page.get_by_text(f"Not quite: you answered {wrong}").wait_for(timeout=5_000)
+    check_choice(page, exercise.right_choice)
+    page.get_by_text(f"Right: {exercise.right_choice}").wait_for(timeout=5_000)
     page.close()

@@ -24,6 +24,7 @@ EXPECTED_ORDER = [
     "state-aliasing-and-value-leakage",
     "queue-of-cars",
     "time-awareness-in-control",
+    "the-discount-factor",
     "partial-episode-bootstrapping",
     "peb-in-control",
     "timeouts-and-experience-replay",
@@ -65,7 +66,7 @@ def test_every_number_a_lesson_states_is_checked_against_the_code(lesson):
             f"{lesson.path.name}: {number} is not what {name} computes"
         )
     for step in lesson.steps:
-        for text in (step.text, step.try_this, step.question, step.answer):
+        for text in step.texts:  # the exercise's prompt and explanation too
             rendered = render(text)
             assert not PLACEHOLDER.search(rendered) and "{{" not in rendered
 

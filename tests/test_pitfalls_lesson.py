@@ -14,7 +14,7 @@ from examples import autoreset_pitfalls as pitfalls
 from tl_core import claims
 
 ROOT = Path(__file__).resolve().parents[1]
-LESSON = ROOT / "lessons" / "11-pitfalls-in-your-own-loop.md"
+LESSON = ROOT / "lessons" / "12-pitfalls-in-your-own-loop.md"
 
 
 def value(name: str) -> float:

@@ -501,6 +501,78 @@ def photo_finish_typical_ta_end_step() -> float:
     return float(_campaign().runs[demo.run_key].evaluation["median_end_step"])
 
 
+def _photo_finish_runs(variant: str, agent: str) -> list:
+    runs = [
+        run
+        for run in _campaign().runs.values()
+        if (run.experiment, run.variant, run.agent) == ("fig5-photo-finish", variant, agent)
+    ]
+    if not runs:
+        raise LookupError(f"fig5-photo-finish/{variant} has no {agent} runs in static/campaign")
+    return runs
+
+
+def _photo_finish_mean(variant: str, agent: str, field: str) -> float:
+    return float(np.mean([run.metrics[field] for run in _photo_finish_runs(variant, agent)]))
+
+
+def _photo_finish_distance(variant: str, agent: str) -> float:
+    records = _photo_finish_records(variant, agent)
+    return float(np.mean([record["mean_final_x"] for record in records]))
+
+
+@claim("Fig. 5 campaign, γ=1: TA-PPO's mean return over seeds (T=300)", fmt="{:.0f}")
+def photo_finish_return_ta_gamma1() -> float:
+    return _photo_finish_mean("gamma1", "ta", "return")
+
+
+@claim("Fig. 5 campaign, γ=1: standard PPO's mean return over seeds (T=300)", fmt="{:.0f}")
+def photo_finish_return_standard_gamma1() -> float:
+    return _photo_finish_mean("gamma1", "standard", "return")
+
+
+@claim("Fig. 5 campaign, γ=0.99: TA-PPO's mean return over seeds (T=300)", fmt="{:.0f}")
+def photo_finish_return_ta_gamma099() -> float:
+    return _photo_finish_mean("gamma0.99", "ta", "return")
+
+
+@claim("Fig. 5 campaign, γ=0.99: standard PPO's mean return over seeds (T=300)", fmt="{:.0f}")
+def photo_finish_return_standard_gamma099() -> float:
+    return _photo_finish_mean("gamma0.99", "standard", "return")
+
+
+@claim("Fig. 5 campaign, γ=1: standard PPO's episodes that last to the limit", fmt="{:.0%}")
+def photo_finish_standard_gamma1_lasting() -> float:
+    return 1.0 - _photo_finish_mean("gamma1", "standard", "terminated_fraction")
+
+
+@claim("Fig. 5 campaign, γ=1: standard PPO's mean forward distance (m)", fmt="{:.1f}")
+def photo_finish_distance_standard_gamma1() -> float:
+    return _photo_finish_distance("gamma1", "standard")
+
+
+@claim("Fig. 5 campaign, γ=1: TA-PPO's mean forward distance (m)", fmt="{:.1f}")
+def photo_finish_distance_ta_gamma1() -> float:
+    return _photo_finish_distance("gamma1", "ta")
+
+
+@claim("Fig. 5 campaign, γ=0.99: TA-PPO's episodes that end in a fall", fmt="{:.0%}")
+def photo_finish_ta_gamma099_falling() -> float:
+    return _photo_finish_mean("gamma0.99", "ta", "terminated_fraction")
+
+
+@claim("the effective horizon 1/(1-γ) at γ=0.99, in steps", fmt="{:.0f}")
+def effective_horizon_gamma099() -> float:
+    from fractions import Fraction  # exact: 1 / (1 - 0.99) in floats is 99.99999999999991
+
+    return float(1 / (1 - Fraction("0.99")))
+
+
+@claim("the weight γ^100 of a reward 100 steps ahead at γ=0.99", fmt="{:.2f}")
+def weight_100_steps_ahead_gamma099() -> float:
+    return 0.99**100
+
+
 # -- section 5, the Discussion: why time-unaware agents often do fine ----------------------------
 
 DISCUSSION_GAMMA, DISCUSSION_LONG_LIMIT, DISCUSSION_SMALL_GAMMA = 0.99, 1000, 0.5
@@ -750,3 +822,224 @@ def pitfall_reset_step_reward() -> float:
     if terminated[0] or truncated[0]:
         raise RuntimeError("Gymnasium's reset step set a flag")
     return float(rewards[0])
+
+
+# -- exercises: what the lessons ask students to predict before the page checks it --------------
+
+_TOP_MIDDLE = 2  # the Two-Goal cell (0,2): two moves left of the +50 goal
+_ABOVE_CENTRE = 7  # the Two-Goal cell (1,2): one move up from the centre
+
+
+@claim("time-aware cells with a goal in reach, 2 steps left (equation 3)", fmt="{:.0f}")
+def two_goal_cells_in_reach_two_steps_left() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    return float((exact.backward_induction(model, 3, 0.99)[2].max(-1) > 0).sum())
+
+
+@claim(
+    "the paper's recursion v = -1 + gamma (2/3) max v' at (0,2), two moves left of +50 "
+    "(section 2.2)",
+    fmt="{:.1f}",
+)
+def two_goal_papers_recursion_two_from_50() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    q = exact.time_unaware_fixed_point(
+        model, exact.uniform_policy(model), 3, 0.99, continuation=2 / 3
+    )
+    return float(q.max(-1)[_TOP_MIDDLE])
+
+
+@claim("the paper's recursion at the cell beside +50 (section 2.2)", fmt="{:.0f}")
+def two_goal_papers_recursion_beside_50() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    q = exact.time_unaware_fixed_point(
+        model, exact.uniform_policy(model), 3, 0.99, continuation=2 / 3
+    )
+    return float(q.max(-1)[3])
+
+
+@claim("time-aware value of (0,2) with 2 steps left (equation 3)", fmt="{:.1f}")
+def two_goal_time_aware_two_from_50_two_steps_left() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    return float(exact.backward_induction(model, 3, 0.99)[2, _TOP_MIDDLE].max())
+
+
+@claim("standard agent's value of (0,2) at the small discount (section 5)", fmt="{:.1f}")
+def two_goal_two_from_50_leaked_value_small_gamma() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    q = exact.time_unaware_fixed_point(
+        model, exact.uniform_policy(model), 3, DISCUSSION_SMALL_GAMMA
+    )
+    return float(q.max(-1)[_TOP_MIDDLE])
+
+
+@claim("time-unlimited value of (1,2), above the centre (what PEB learns)", fmt="{:.2f}")
+def two_goal_peb_value_above_centre() -> float:
+    model = _model("tl/TwoGoalGridworld-v0")
+    return float(exact.value_iteration(model, 0.99).max(-1)[_ABOVE_CENTRE])
+
+
+def _target_of_a_timeout_above_centre(peb: bool) -> float:
+    from tl_core.time_limits import td_target
+
+    target = td_target(
+        two_goal_move_cost(),
+        two_goal_peb_value_above_centre(),
+        terminated=False,
+        truncated=True,
+        gamma=0.99,
+        peb=peb,
+    )
+    return float(target)
+
+
+@claim("PEB's target of a move from the centre up that times out (equation 6)", fmt="{:.2f}")
+def two_goal_peb_target_at_a_timeout() -> float:
+    return _target_of_a_timeout_above_centre(peb=True)
+
+
+@claim("the standard agent's target of the same move (equation 4)", fmt="{:.0f}")
+def two_goal_standard_target_at_a_timeout() -> float:
+    return _target_of_a_timeout_above_centre(peb=False)
+
+
+@claim("Last Moment: J(1/4) at T=2, gamma=1 (section 2.1)", fmt="{:.4f}")
+def last_moment_return_quarter_t2() -> float:
+    model = _model("tl/LastMoment-v0")
+    return float(exact.last_moment_time_unaware_return(model, 2, 1.0, 0.25))
+
+
+@claim("Last Moment: J(1/2) at T=3, gamma=1, -2p^2 + p^3 (section 2.1)", fmt="{:.3f}")
+def last_moment_return_half_t3() -> float:
+    model = _model("tl/LastMoment-v0")
+    return float(exact.last_moment_time_unaware_return(model, 3, 1.0, 0.5))
+
+
+@claim("Last Moment: the step at which the time-aware agent jumps, T=3", fmt="{:.0f}")
+def last_moment_time_aware_jump_step_t3() -> float:
+    from tl_core.envs.last_moment import JUMP, STATE_A
+
+    q = exact.backward_induction(_model("tl/LastMoment-v0"), 3, 1.0)
+    jumps = [step for step in (1, 2, 3) if q[3 - step + 1, STATE_A].argmax() == JUMP]
+    return float(jumps[0])
+
+
+@claim("Queue of Cars: best chance to reach the exit from slot 0 with 9 steps left", fmt="{:.3f}")
+def queue_slot0_chance_with_nine_left() -> float:
+    model = _model("tl/QueueOfCars-v0")  # the only reward is 1 at the exit: gamma=1 gives P
+    return float(exact.backward_induction(model, 9, 1.0)[9, 0].max())
+
+
+@claim("Queue of Cars: the slot an exercise reads the heat map at (our choice)", fmt="{:.0f}")
+def queue_exercise_slot() -> float:
+    return 4.0
+
+
+@claim("Queue of Cars: largest remaining time at which that slot overtakes (T=15)", fmt="{:.0f}")
+def queue_slot4_latest_overtake() -> float:
+    advantage = _queue_advantage()[:, int(queue_exercise_slot())]
+    return float(np.flatnonzero(advantage > 1e-9).max() + 1)
+
+
+@claim("the remaining-time feature with 5 of 15 steps left (ours, section 2)", fmt="{:.3f}")
+def remaining_time_feature_five_of_fifteen_left() -> float:
+    from tl_core.time_limits import remaining_time_feature
+
+    return float(remaining_time_feature(15 - 5, 15))
+
+
+@claim("InvertedPendulum: time-limited value with 10 steps left at its discount (equation 3)")
+def pendulum_time_limited_value_ten_left() -> float:
+    gamma = _preset("inverted-pendulum-values").gamma
+    q = exact.backward_induction(_constant_reward_model(), 10, gamma)
+    return float(q[10].max() * pendulum_reward_per_step())
+
+
+@claim("Hopper photo finish: the weight gamma^(T-1) of the last reward at gamma=0.99, T=300")
+def photo_finish_last_reward_weight() -> float:
+    return float(0.99 ** (photo_finish_time_limit() - 1))
+
+
+@claim("PEB hopper: the standard agent's perceived chance to go on, 1 - 1/T at T=200")
+def peb_hopper_perceived_continuation() -> float:
+    model = _constant_reward_model()
+    limit = int(peb_hopper_time_limit())
+    return float(exact.perceived_continuation(model, exact.uniform_policy(model), limit)[0])
+
+
+@claim(
+    "Cube pusher: a time-unaware value of a reward of 1 per step, gamma=0.99, T=50 "
+    "(r / (1 - gamma (1 - 1/T)))",
+    fmt="{:.1f}",
+)
+def cube_pusher_standard_value_of_a_constant_reward() -> float:
+    return _time_unaware_constant_value(int(cube_pusher_train_limit()))
+
+
+@claim("Difficult Gridworld: PEB's target of a step that times out 10 steps from the goal")
+def replay_peb_target_ten_from_goal() -> float:
+    from tl_core.time_limits import td_target
+
+    model = _model("tl/DifficultGridworld-v0")
+    values = exact.value_iteration(model, 1.0).max(-1)
+    if not np.isclose(values, -10.0).any():
+        raise ValueError("no cell of the Difficult Gridworld lies 10 steps from the goal")
+    target = td_target(replay_step_reward(), -10.0, False, True, gamma=1.0, peb=True)
+    return float(target)
+
+
+@claim("Discussion: a time-unaware value of the constant reward at T=100", fmt="{:.1f}")
+def discussion_time_unaware_value_short_limit() -> float:
+    return _time_unaware_constant_value(DISCUSSION_LONG_LIMIT // 10)
+
+
+@claim(
+    "tl probe: the treatment whose constant-probe value is the same under both limits "
+    "(0 bootstrapping, 1 TD(0) cutting at truncations, 2 time-aware)",
+    fmt="{:.0f}",
+)
+def probe_treatment_that_ignores_the_limit() -> float:
+    from tl_core.envs.probe_constant import probe_constant_model
+    from tl_core.probe.probes import GAMMA, LONG_LIMIT, SHORT_LIMIT
+
+    model = probe_constant_model()
+    behaviour = exact.uniform_policy(model)
+
+    def values(limit: int) -> tuple[float, float, float]:
+        return (
+            float(exact.value_iteration(model, GAMMA).max()),
+            float(exact.time_unaware_fixed_point(model, behaviour, limit, GAMMA).max()),
+            float(exact.backward_induction(model, limit, GAMMA)[limit].max()),
+        )
+
+    short, long = values(SHORT_LIMIT), values(LONG_LIMIT)
+    steady = [i for i in range(3) if np.isclose(short[i], long[i])]
+    if len(steady) != 1:
+        raise ValueError(f"treatments whose value ignores the limit: {steady}")
+    return float(steady[0])
+
+
+@claim("a time-limited (TA) target at a truncation: reward 1, v(s') = 10, gamma = 0.9")
+def ta_target_at_a_truncation() -> float:
+    from tl_core.time_limits import td_target
+
+    return float(td_target(1.0, 10.0, terminated=False, truncated=True, gamma=0.9, peb=False))
+
+
+@claim(
+    "Gymnasium: the flags of a step that terminates at the time limit, as "
+    "terminated + 2 truncated (the terminal-at-limit probe)",
+    fmt="{:.0f}",
+)
+def gymnasium_flags_at_a_termination_on_the_limit() -> float:
+    import gymnasium as gym
+
+    import tl_core.envs  # noqa: F401  (registers the probes)
+
+    env = gym.make("tl/ProbeTerminalAtLimit-v0")
+    env.reset(seed=0)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, _ = env.step(0)
+    env.close()
+    return float(terminated) + 2 * float(truncated)
