@@ -146,6 +146,28 @@ def two_goal_centre_time_unlimited_value() -> float:
     return float(exact.value_iteration(model, 0.99).max(-1)[12])
 
 
+def _two_goal_greedy_behaviour():
+    """The standard agent's exact fixed point if it behaved greedily (epsilon = 0) around
+    the greedy policy of its random-action fixed point, and that behaviour."""
+    model = _model("tl/TwoGoalGridworld-v0")
+    return model, exact.epsilon_greedy_fixed_point(model, 3, 0.99, 0.0)
+
+
+@claim(
+    "perceived chance that a step is not the last, centre cell, under a greedy behaviour",
+    fmt="{:.2f}",
+)
+def two_goal_perceived_continuation_greedy_behaviour() -> float:
+    model, fixed_point = _two_goal_greedy_behaviour()
+    return float(exact.perceived_continuation(model, fixed_point.behaviour, 3)[12])
+
+
+@claim("standard agent's exact value of the centre cell under a greedy behaviour", fmt="{:.1f}")
+def two_goal_centre_leaked_value_greedy_behaviour() -> float:
+    _, fixed_point = _two_goal_greedy_behaviour()
+    return float(fixed_point.q.max(-1)[12])
+
+
 def _far_goal_cells() -> list[int]:
     from tl_core.analysis.two_goal import cells_heading_for_the_far_goal
 
