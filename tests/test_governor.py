@@ -100,6 +100,22 @@ def test_a_real_loop_that_falls_behind_slows_the_rate_and_gets_it_back(loop):
     assert governor.level == 0
 
 
+def test_late_frames_slow_the_rate_while_the_loop_keeps_up(loop):
+    """A server busy with other threads starves the players' clock: its frames come late
+    although the loop answers at once."""
+    governor = FrameGovernor(calm_windows=2, sample_seconds=0.01, window_seconds=0.2)
+    governor.watch(loop)
+    try:
+        deadline = time.monotonic() + 5
+        while governor.level < 2 and time.monotonic() < deadline:
+            governor.frame_late(0.05)  # each frame 50 ms after it was due
+            time.sleep(0.005)
+        assert governor.level >= 2
+        assert wait_until(lambda: governor.level == 0, 10)  # on time again: back to full
+    finally:
+        governor.stop(loop)
+
+
 def test_stopping_another_loop_leaves_the_watched_one_alone(loop):
     governor = FrameGovernor()
     governor.watch(loop)

@@ -7,14 +7,16 @@ merges what a browser has queued, and how many frames a browser gets becomes a m
 one gets 20 a second, another 3. Playing fewer frames keeps every browser on the same rate,
 and the loop's spare time for the clicks of a student.
 
-The measure is the loop's lag: how long a callback handed to the loop from another thread
-waits before it runs. A loop that keeps up runs it within a few milliseconds; one that is
-behind, after a frame's worth of sends or more. Every `window` seconds the governor takes the
-median of the lags it sampled: above `slow_lag` it lowers the rate one step (`STEPS`), below
-`fast_lag` for `calm_windows` windows in a row it raises it one step. A raise that has to be
-taken back at once (within two windows) doubles the calm it takes to try again, so the rate
-settles instead of see-sawing between two steps; one that holds for `HELD_WINDOWS` windows
-resets it.
+The measure is the larger of two lags. The loop's: how long a callback handed to the loop
+from another thread waits before it runs. A loop that keeps up runs it within a few
+milliseconds; one that is behind, after a frame's worth of sends or more. And the clock's:
+how late the leading players' frames are, for a server busy with other threads (a crowd's
+pages being built) starves the players' clock while its loop may still answer at once. Every
+`window` seconds the governor takes the median of each: above `slow_lag` it lowers the
+rate one step (`STEPS`), below `fast_lag` for `calm_windows` windows in a row it raises it
+one step. A raise that has to be taken back at once (within two windows) doubles the calm it
+takes to try again, so the rate settles instead of see-sawing between two steps; one that
+holds for `HELD_WINDOWS` windows resets it.
 """
 
 from __future__ import annotations
@@ -62,6 +64,7 @@ class FrameGovernor:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
+        self._late: list[float] = []  # this window's lateness of leading players' frames
 
     @property
     def scale(self) -> float:
@@ -89,6 +92,12 @@ class FrameGovernor:
         else:
             self._calm = 0
         return self.scale
+
+    def frame_late(self, seconds: float) -> None:
+        """A leading player's frame came `seconds` after it was due (the players' clock
+        thread, starved of the interpreter, falls behind while the loop may keep up)."""
+        if len(self._late) < 10_000:
+            self._late.append(seconds)
 
     def _change(self, level: int, lag: float) -> None:
         lowered = level > self.level
@@ -131,7 +140,7 @@ class FrameGovernor:
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=2)
-        self._thread, self._loop = None, None
+        self._thread, self._loop, self._late = None, None, []
         self.level, self._calm, self._calm_needed = 0, 0, self._first_calm
         self._windows_since_raise = None
 
@@ -141,7 +150,8 @@ class FrameGovernor:
         while not stop.is_set():
             lags.append(self._sample(loop, stop))
             if time.monotonic() - window_start >= self.window_seconds:
-                self.observe(statistics.median(lags))
+                late, self._late = self._late, []
+                self.observe(max(statistics.median(lags), statistics.median(late or [0.0])))
                 lags.clear()
                 window_start = time.monotonic()
             stop.wait(self.sample_seconds)

@@ -299,6 +299,8 @@ class PolicyPlayer:
             return None
         if now < self._next_frame:
             return self._next_frame
+        if self.leads and self._last_frame is not None:
+            GOVERNOR.frame_late(now - self._next_frame)
         scale = GOVERNOR.scale  # the share of its own rate it plays at: all browsers alike
         longest = 2 * max(self.frame_seconds, self.mirror_seconds) / scale
         last = self._last_frame
