@@ -11,7 +11,20 @@
   while the server's event loop falls behind (the pages say so).
 """
 
-from app.playback.player import PolicyPlayer
-from app.playback.playing_copy import PlayingCopy, untrained_policy
+from typing import Any
 
 __all__ = ["PlayingCopy", "PolicyPlayer", "untrained_policy"]
+
+
+def __getattr__(name: str) -> Any:
+    # On first use only: the player imports torch, and `tl serve` imports the governor at
+    # start, before the first page, which must not wait for torch.
+    if name == "PolicyPlayer":
+        from app.playback.player import PolicyPlayer
+
+        return PolicyPlayer
+    if name in ("PlayingCopy", "untrained_policy"):
+        from app.playback import playing_copy
+
+        return getattr(playing_copy, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
