@@ -47,19 +47,19 @@ def test_students_follow_the_teacher_and_can_explore_on_their_own(classroom_serv
     student.get_by_text("you follow the teacher").wait_for(timeout=10_000)
 
     choose_option(teacher, "Lesson", "2. The Last Moment problem")
-    student.get_by_text("Step 1 of 3: A trap with a reward").wait_for(timeout=15_000)
+    student.get_by_text("Step 1 of 4: A trap with a reward").wait_for(timeout=15_000)
     teacher.get_by_role("button", name="Next").click()
-    student.get_by_text("Step 2 of 3: Longer episodes").wait_for(timeout=15_000)
+    student.get_by_text("Step 2 of 4: Longer episodes").wait_for(timeout=15_000)
 
     student.get_by_label("Explore on my own").click()
     student.wait_for_timeout(500)
     teacher.get_by_role("button", name="Next").click()
-    teacher.get_by_text("Step 3 of 3").wait_for(timeout=10_000)
+    teacher.get_by_text("Step 3 of 4").wait_for(timeout=10_000)
     student.wait_for_timeout(2000)
-    assert student.get_by_text("Step 2 of 3: Longer episodes").is_visible()
+    assert student.get_by_text("Step 2 of 4: Longer episodes").is_visible()
 
     student.get_by_label("Explore on my own").click()  # re-attach
-    student.get_by_text("Step 3 of 3: Knowing the time").wait_for(timeout=15_000)
+    student.get_by_text("Step 3 of 4: Knowing the time").wait_for(timeout=15_000)
     teacher.close()
     student.close()
 
