@@ -13,6 +13,7 @@ import plotly.graph_objects as go
 from plotly.colors import qualitative
 from plotly.subplots import make_subplots
 
+from tl_core.analysis.bands import add_band
 from tl_core.api.exact_answers import TWO_GOAL, model
 from tl_core.api.training import Curve
 from tl_core.describe import grid_policy, grid_values
@@ -106,19 +107,7 @@ def plot_curves(
     for label, color in _colors(curves, colors).items():
         curve = curves[label]
         steps, mean, stderr = curve.steps, curve.mean, curve.stderr
-        fig.add_trace(
-            go.Scatter(
-                x=np.concatenate([steps, steps[::-1]]),
-                y=np.concatenate([mean + stderr, (mean - stderr)[::-1]]),
-                fill="toself",
-                fillcolor=color,
-                opacity=0.2,
-                line={"width": 0},
-                hoverinfo="skip",
-                showlegend=False,
-            )
-        )
-        fig.add_trace(go.Scatter(x=steps, y=mean, name=label, line={"color": color}))
+        add_band(fig, steps, mean, stderr, color, label)
     fig.update_layout(title=title, xaxis_title=x_title, yaxis_title=y_title, height=400)
     return fig
 

@@ -7,6 +7,7 @@ import numpy as np
 import numpy.typing as npt
 import plotly.graph_objects as go
 
+from tl_core.analysis.bands import add_band
 from tl_core.reproduce.figure import Context, by_agent, mean_curve
 from tl_core.runs.spec import RunSpec
 from tl_core.time_limits import ALL_SWITCHES
@@ -28,24 +29,8 @@ def band(
     legend: bool = True,
 ) -> None:
     """The mean as a line in the agent's colour, over a shaded band of ± one standard error."""
-    color = COLORS.get(agent, "#555")
     where = {} if row is None else {"row": row, "col": col}
-    fig.add_trace(
-        go.Scatter(
-            x=np.concatenate([steps, steps[::-1]]),
-            y=np.concatenate([mean + stderr, (mean - stderr)[::-1]]),
-            fill="toself",
-            fillcolor=color,
-            opacity=0.2,
-            line={"width": 0},
-            hoverinfo="skip",
-            showlegend=False,
-        ),
-        **where,
-    )
-    fig.add_trace(
-        go.Scatter(x=steps, y=mean, name=name, line={"color": color}, showlegend=legend), **where
-    )
+    add_band(fig, steps, mean, stderr, COLORS.get(agent, "#555"), name, legend, **where)
 
 
 def agent_bands(
