@@ -108,6 +108,8 @@ class Classroom:
     def may_start(self, session: ClassroomMember, kind: str, fresh_runs: int) -> tuple[bool, str]:
         if session.is_teacher or fresh_runs == 0:
             return True, ""
+        if self.paused:  # the modal covers the page; a click that reaches Train anyway
+            return False, "the teacher has paused the class"
         if kind == "ppo":
             return False, (
                 "in the classroom only the teacher starts PPO runs; what is stored is shown"

@@ -77,6 +77,29 @@ def test_a_wrong_token_is_a_student_and_students_cannot_start_ppo(classroom_serv
     page.close()
 
 
+class Member:
+    """A classroom member as `Classroom.may_start` sees it."""
+
+    def __init__(self, is_teacher: bool) -> None:
+        self.is_teacher, self.is_student, self.runs_started = is_teacher, not is_teacher, 0
+
+    def set_paused(self, paused: bool) -> None:
+        pass
+
+
+def test_while_paused_students_start_nothing_and_the_teacher_still_may():
+    room, student, teacher = Classroom(student_quota=5), Member(False), Member(True)
+    room.join(student)
+    assert room.may_start(student, "tabular", 2) == (True, "")
+    room.set_paused(True)
+    allowed, reason = room.may_start(student, "tabular", 2)
+    assert not allowed and "paused" in reason
+    assert room.may_start(teacher, "ppo", 2) == (True, "")
+    room.set_paused(False)
+    assert room.may_start(student, "tabular", 2) == (True, "")
+    assert not room.may_start(student, "tabular", 6)[0]  # over the quota
+
+
 @pytest.fixture(scope="module")
 def room(classroom_server, browser):
     """A teacher and two students at the first lesson's number exercise (small pages: three
