@@ -26,6 +26,8 @@ def p_jump_figure(
                 x=taus,
                 y=correct,
                 name=f"{label}: exact",
+                legendgroup=label,
+                showlegend=learned is None,  # else the title says dashed is exact
                 mode="lines+markers",
                 line={"color": colour, "dash": "dash", "width": 2},
                 marker={"symbol": "circle-open", "size": 11},
@@ -37,17 +39,22 @@ def p_jump_figure(
                     x=taus,
                     y=learned,
                     name=f"{label}: learned",
+                    legendgroup=label,
                     mode="lines+markers",
                     line={"color": colour, "width": 3},
                     marker={"size": 7},
                 )
             )
     figure.update_layout(
-        title={"text": "P(jump in A) by remaining time", "x": 0.5},
+        title={
+            "text": "P(jump in A) by remaining time<br><sub>solid: learned, dashed: exact</sub>",
+            "x": 0.5,
+        },
         xaxis={"title": "remaining time", "dtick": 1, "range": [0.5, time_limit + 0.5]},
         yaxis={"title": "P(jump)", "range": [-0.05, 1.05]},
-        legend={"orientation": "h", "y": -0.25},
-        margin={"l": 50, "r": 10, "t": 40, "b": 10},
+        # below the axis title, growing downwards (the margin makes room for it)
+        legend={"orientation": "h", "yanchor": "top", "y": -0.34, "x": 0.0},
+        margin={"l": 50, "r": 10, "t": 56, "b": 10},
         template="plotly_white",
         font={"size": 13},
     )

@@ -74,6 +74,10 @@ class SB3Learner:
     """An SB3 model under the probe protocol: `learn` goes on, `value` reads its critic."""
 
     def __init__(self, model, algorithm: str) -> None:
+        from stable_baselines3.common.logger import Logger
+
+        # a logger that writes nowhere: SB3's default makes a folder in /tmp for every model
+        model.set_logger(Logger(folder=None, output_formats=[]))
         self.model = model
         self.algorithm = algorithm
 
