@@ -345,3 +345,41 @@ def test_investigations_run_by_name_only():
     assert [v["variant"] for v in json.loads(status.stdout)["variants"]] == [
         "why-fig5-ppo2/gamma0.99-ppo2"
     ]
+
+
+def test_an_experiment_that_measures_shipped_runs_again_reads_their_policy_files(tmp_path):
+    """An investigation made of another experiment's runs (the same run keys, e.g.
+    why-fig6-sampled of Fig. 6) trains nothing and ships no second copy of their policies."""
+    again = Experiment(
+        "tiny-again", "Fig. 4", TINY.preset, TINY.agents, TINY.variants, "same", TINY.seeds
+    )
+    out = tmp_path / "campaign"
+    with RunManager(tmp_path / "runs.sqlite", workers=2) as manager:
+        [first] = runner.run(manager, [TINY], out, lambda line: None)
+        trained = len(manager.store.list())
+        [second] = runner.run(manager, [again], out, lambda line: None)
+        assert len(manager.store.list()) == trained  # nothing trained again
+    policies = {r["run_key"]: r["policy"] for r in json.loads(first.read_text())["runs"]}
+    assert {r["run_key"]: r["policy"] for r in json.loads(second.read_text())["runs"]} == policies
+    assert not (out / "tiny-again" / "policies").exists()
+
+
+def test_a_run_measured_by_an_investigation_stays_its_experiments_by_run_key(tmp_path):
+    from tl_core.campaign.results import CampaignResults
+
+    def write(experiment: str, variant: str, actions: str) -> None:
+        folder = tmp_path / experiment
+        folder.mkdir()
+        entry = {"agent": "peb", "seed": 0, "run_key": "k" * 24, "metrics": {}, "curve": {}}
+        result = {"experiment": experiment, "variant": variant, "runs": [entry]}
+        entry["evaluation"] = {"actions": actions}
+        (folder / f"{variant}.json").write_text(json.dumps(result))
+
+    write("why-fig6-sampled", "T200-sampled", "sampled")
+    write("fig6-hopper", "T200", "mean")
+    results = CampaignResults(tmp_path)
+    run = results.get("k" * 24)
+    assert (run.experiment, run.evaluation["actions"]) == ("fig6-hopper", "mean")
+    [sampled] = results.variant_runs("why-fig6-sampled", "T200-sampled")
+    assert sampled.evaluation["actions"] == "sampled"
+    assert results.variant_runs("why-fig6-ppo2", "T200-ppo2") == []

@@ -114,3 +114,29 @@ def test_peb_survives_longer_compares_median_survivals():
     assert survival_verdict(peb, standard).verdict == "holds"
     assert survival_verdict(standard, peb).verdict == "fails"
     assert survival_verdict(peb, peb).verdict == "inconclusive"
+
+
+def test_sampled_actions_are_the_policys_draws_repeatable_by_seed_and_stored_as_such():
+    """The investigation of Fig. 6's evaluation: actions drawn as in training. The same seeds
+    give the same episodes, other seeds other draws; the record says which actions it used."""
+    policy = load_checkpoint(PEB_HOPPER)["policy"]
+    mean = survival_record(policy, "Hopper-v5", 0.99, cap=400, episodes=2, seed=7)
+    sampled = survival_record(policy, "Hopper-v5", 0.99, cap=400, episodes=2, seed=7, sampled=True)
+    again = survival_record(policy, "Hopper-v5", 0.99, cap=400, episodes=2, seed=7, sampled=True)
+    other = survival_record(policy, "Hopper-v5", 0.99, cap=400, episodes=2, seed=8, sampled=True)
+    assert (mean["actions"], sampled["actions"]) == ("mean", "sampled")
+    assert sampled["episodes"] == again["episodes"]
+    assert sampled["discounted_returns"] != mean["discounted_returns"]
+    assert other["discounted_returns"] != sampled["discounted_returns"]
+    # the draws are the policy's: its mean plus its learned spread, within the bounds
+    env = make_env("Hopper-v5", 10, False)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    draws = np.stack([policy.sample(obs, rng) for _ in range(4000)])
+    centre, spread = policy.act(obs), np.exp(policy.log_std)
+    assert np.all(np.abs(draws) <= 1.0)
+    inside = np.abs(centre) + spread < 1  # mean ± one spread within the bounds
+    assert inside.any()
+    within = (np.abs(draws - centre) < spread).mean(0)  # a Gaussian's 68.3%
+    np.testing.assert_allclose(within[inside], 0.683, atol=0.03)
+    np.testing.assert_allclose(np.median(draws, 0)[inside], centre[inside], atol=0.03)

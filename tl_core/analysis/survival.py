@@ -69,6 +69,18 @@ def fast_mean_action(policy: NumpyActorCritic) -> Callable[[np.ndarray], np.ndar
     return act
 
 
+def sampled_action(policy: NumpyActorCritic, seed: int) -> Callable[[np.ndarray], np.ndarray]:
+    """`policy.sample` with its own generator: the mean plus the learned standard deviation
+    times Gaussian noise, clipped to the bounds, as the training rollouts act. The draws
+    depend on `seed` alone (the episode's), not on the environment's random stream."""
+    rng = np.random.default_rng([seed, 1])
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        return policy.sample(obs, rng)
+
+    return act
+
+
 def survive(
     act: Callable[[np.ndarray], np.ndarray], env, gamma: float, seed: int
 ) -> dict[str, Any]:
@@ -93,10 +105,12 @@ def survival_record(
     seed: int = 0,
     time_aware: bool = False,
     env_kwargs: Mapping[str, Any] | None = None,
+    sampled: bool = False,
 ) -> dict[str, Any]:
     """One seed's survival over `episodes` episodes capped at `cap` steps (the seeds of
     `tl_core.evaluation.evaluate`: `seed` + EVAL_SEED_OFFSET + i). The median survival is
-    numpy's (the mean of the two middle episodes for an even count)."""
+    numpy's (the mean of the two middle episodes for an even count). `sampled`: actions drawn
+    from the policy's Gaussian as in training (`sampled_action`), not its mean."""
     if time_aware:
         raise TimeAwareSurvivalError(
             "a time-aware policy reads the remaining time of its training limit; capped at "
@@ -111,9 +125,16 @@ def survival_record(
                 f"the policy reads {inputs} inputs, {env_id} gives {observed} (a time-aware "
                 "policy has one more)"
             )
-        act = fast_mean_action(policy)
         first = seed + EVAL_SEED_OFFSET
-        runs = [survive(act, env, gamma, first + i) for i in range(episodes)]
+        runs = [
+            survive(
+                sampled_action(policy, first + i) if sampled else fast_mean_action(policy),
+                env,
+                gamma,
+                first + i,
+            )
+            for i in range(episodes)
+        ]
     finally:
         env.close()
     for run in runs:
@@ -123,6 +144,7 @@ def survival_record(
     return {
         "env_id": env_id,
         "cap": int(cap),
+        "actions": "sampled" if sampled else "mean",
         "gamma": float(gamma),
         "eval_seed": int(seed),
         "episodes": runs,

@@ -213,6 +213,16 @@ INVESTIGATIONS: tuple[Experiment, ...] = (
         "gae_lambda=0.99",
     ),
     Experiment(
+        "why-fig6-sampled",
+        "Fig. 6",
+        "hopper-peb",
+        ("peb", "standard"),
+        (Variant("T200-sampled", ("time_limit=200", "steps=3000000")),),
+        "Fig. 6's own Hopper runs at T=200 (nothing trained again), evaluated with actions "
+        "drawn from the policy's Gaussian as in training, not its mean.",
+        measure="survival-sampled",
+    ),
+    Experiment(
         "why-fig6-ppo2",
         "Fig. 6",
         "hopper-peb",

@@ -5,6 +5,8 @@ re-measures them.
 - "photo-finish" (Fig. 5): `tl_core.analysis.photo_finish`, 10 episodes at the run's T.
 - "survival" (Fig. 6): `tl_core.analysis.survival`, episodes of up to 10^6 steps.
 - "targets" (Fig. 6, the cube pusher): targets reached in episodes of the evaluation limit.
+- "survival-sampled" (an investigation of Fig. 6): "survival" with the actions drawn from the
+  policy's Gaussian, as in training, rather than its mean.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ def photo_finish(policy: Any, config: dict[str, Any]) -> dict[str, Any]:
     )
 
 
-def survival(policy: Any, config: dict[str, Any]) -> dict[str, Any]:
+def survival(policy: Any, config: dict[str, Any], sampled: bool = False) -> dict[str, Any]:
     from tl_core.analysis.survival import DEFAULT_CAP, survival_record
 
     return survival_record(
@@ -41,7 +43,12 @@ def survival(policy: Any, config: dict[str, Any]) -> dict[str, Any]:
         episodes=SURVIVAL_EPISODES,
         seed=EVAL_SEED,
         env_kwargs=config.get("env_kwargs"),
+        sampled=sampled,
     )
+
+
+def sampled_survival(policy: Any, config: dict[str, Any]) -> dict[str, Any]:
+    return survival(policy, config, sampled=True)
 
 
 def targets(policy: Any, config: dict[str, Any]) -> dict[str, Any]:
@@ -69,5 +76,6 @@ def targets(policy: Any, config: dict[str, Any]) -> dict[str, Any]:
 MEASURES: dict[str, Callable[[Any, dict[str, Any]], dict[str, Any]]] = {
     "photo-finish": photo_finish,
     "survival": survival,
+    "survival-sampled": sampled_survival,
     "targets": targets,
 }

@@ -76,7 +76,12 @@ class CampaignResults:
     """Every run written under a campaign folder (default: static/campaign), by run key."""
 
     def __init__(self, folder: Path = CAMPAIGN_DIR) -> None:
+        from tl_core.campaign.experiments import INVESTIGATIONS
+
+        investigations = {experiment.name for experiment in INVESTIGATIONS}
         self.folder = Path(folder)
+        # by run key: the paper's experiments' runs; an investigation's run under its own key
+        # only (one that measures a paper run another way shares its key: `variant_runs`)
         self.runs: dict[str, CampaignRun] = {}
         self.variants: dict[tuple[str, str], dict[str, Any]] = {}
         for path in sorted(self.folder.glob("*/*.json")):
@@ -84,10 +89,21 @@ class CampaignResults:
                 result = json.loads(path.read_text())
             except (OSError, json.JSONDecodeError) as error:
                 raise RuntimeError(f"{path} cannot be read: {error}") from None
-            key = (result["experiment"], result["variant"])
-            self.variants[key] = result
+            self.variants[(result["experiment"], result["variant"])] = result
+        for (experiment, variant), result in sorted(
+            self.variants.items(), key=lambda item: item[0][0] in investigations
+        ):
             for entry in result["runs"]:
-                self.runs[entry["run_key"]] = CampaignRun(entry, self.folder, *key)
+                run = CampaignRun(entry, self.folder, experiment, variant)
+                self.runs.setdefault(entry["run_key"], run)
+
+    def variant_runs(self, experiment: str, variant: str) -> list[CampaignRun]:
+        """The runs of one committed variant, as its JSON lists them (none if not written)."""
+        result = self.variants.get((experiment, variant))
+        return [
+            CampaignRun(entry, self.folder, experiment, variant)
+            for entry in (result or {}).get("runs", [])
+        ]
 
     def get(self, run_key: str) -> CampaignRun | None:
         return self.runs.get(run_key)

@@ -196,6 +196,7 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
     from tl_core.shipped import code_version
 
     path = result_path(out, item.experiment, item.variant)
+    shipped = shipped_policies(out) if item.experiment.ship_policies else {}
     runs = []
     for spec, run_id in zip(item.specs, run_ids, strict=True):
         run = manager.get(run_id)
@@ -213,8 +214,11 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
             table = _ship_table(manager, run, spec, path.parent / "tables" / item.variant.name)
             entry["table"] = table.relative_to(out).as_posix()
         elif item.experiment.ship_policies:
-            policy = _ship_policy(run, spec, path.parent / "policies" / item.variant.name)
-            entry["policy"] = policy.relative_to(out).as_posix()
+            entry["policy"] = shipped.get(spec.key) or (
+                _ship_policy(run, spec, path.parent / "policies" / item.variant.name)
+                .relative_to(out)
+                .as_posix()
+            )
         runs.append(entry)
     result = {
         "experiment": item.experiment.name,
@@ -281,6 +285,18 @@ def _point(point: dict[str, Any]) -> dict[str, Any]:
 
 def _rounded(value: Any) -> Any:
     return round(float(value), 4) if isinstance(value, int | float) else value
+
+
+def shipped_policies(out: Path) -> dict[str, str]:
+    """Run key -> the policy file an experiment under `out` already ships for it, relative
+    to `out`. An investigation that measures another experiment's runs in another way (the
+    same run keys) reads those files: one file per run in static/, however many read it."""
+    shipped = {}
+    for path in sorted(out.glob("*/*.json")):
+        for entry in (load_result(path) or {}).get("runs", []):
+            if "policy" in entry and (out / entry["policy"]).is_file():
+                shipped.setdefault(entry["run_key"], str(entry["policy"]))
+    return shipped
 
 
 def _ship_policy(run: dict[str, Any], spec: RunSpec, folder: Path) -> Path:

@@ -114,6 +114,7 @@ def _remeasure(stored: dict[str, Any], checkpoint: dict[str, Any], quick: bool):
             episodes=count,
             seed=int(stored["eval_seed"]),
             env_kwargs=config.get("env_kwargs") or None,
+            sampled=stored.get("actions") == "sampled",
         )
         for index, (old, new) in enumerate(
             zip(stored["survival"][:count], again["survival"], strict=True)

@@ -56,6 +56,8 @@ class PEBControl:
                 continue  # standard alone (T=1000): the figure's reference curve
             records = {a: [_record(ctx, s, notes) for s in runs] for a, runs in agents.items()}
             claims += _claims(key, records, [s.seed for s in agents["peb"]])
+        if not ctx.quick:
+            notes += investigation_notes(ctx)
         fig.update_layout(
             height=380, title="Evaluation (discounted return, or targets) against training steps"
         )
@@ -69,6 +71,47 @@ class PEBControl:
             [fig],
             sorted(set(notes)),
         )
+
+
+def investigation_notes(ctx: Context) -> list[str]:
+    """What each committed investigation of the Hopper's survival found
+    (`tl_core.campaign.experiments.INVESTIGATIONS`, "why-fig6-"), beside Fig. 6's own
+    evaluation of the same seeds at T=200."""
+    from tl_core.campaign.experiments import INVESTIGATIONS
+
+    baseline = {(s.agent, s.seed): s for s in ctx.campaign_specs("fig6-hopper", "T200")}
+    notes = []
+    for experiment in (e for e in INVESTIGATIONS if e.name.startswith("why-fig6-")):
+        variant = experiment.variants[0].name
+        runs = ctx.campaign.variant_runs(experiment.name, variant) if ctx.campaign else []
+        label = f"Why the hopper falls, {experiment.name}: {experiment.budget}"
+        if not runs or any(run.evaluation is None for run in runs):
+            notes.append(f"{label} Not run yet: `tl campaign run {experiment.name}`.")
+            continue
+        before = [ctx.evaluation(baseline[(r.agent, r.seed)]) for r in runs]
+        if any(b is None for b in before):
+            notes.append(f"{label} {_survivals([r.evaluation for r in runs], runs)}.")
+            continue
+        notes.append(
+            f"{label} {_survivals([r.evaluation for r in runs], runs)}; Fig. 6's own "
+            f"evaluation of the same seeds: {_survivals(before, runs)}."
+        )
+    return notes
+
+
+def _survivals(records: list[dict[str, Any]], runs) -> str:
+    """Per agent, the median over seeds of each seed's median survival, and the seeds that
+    reach the cap."""
+    parts = []
+    for agent in sorted({run.agent for run in runs}):
+        mine = [rec for rec, run in zip(records, runs, strict=True) if run.agent == agent]
+        survival = [float(rec["median_survival"]) for rec in mine]
+        cap = int(mine[0]["cap"])
+        parts.append(
+            f"{NAMES.get(agent, agent)} median survival {np.median(survival):,.0f} "
+            f"({sum(s >= cap for s in survival)} of {len(mine)} seeds reach {cap:,})"
+        )
+    return ", ".join(parts)
 
 
 def _record(ctx: Context, spec: RunSpec, notes: list[str]) -> dict[str, Any]:
