@@ -127,3 +127,35 @@ def test_fig6_claims_judge_seeds_and_never_hold_on_episodes_shorter_than_the_cla
     assert better.verdict == "inconclusive" and hops.verdict == "inconclusive"
     assert records["peb"][0]["median_survival"] > records["standard"][0]["median_survival"]
     assert "600" in hops.measured
+
+
+def test_fig6_is_judged_from_the_committed_seeds_and_reports_its_investigations(tmp_path):
+    """Fig. 6's Hopper at T=200 as committed: the 10^6-step claim's verdict follows from the
+    per-seed survival by its stated rule, and the sampled-action investigation's note gives
+    the medians of its own committed evaluations."""
+    import numpy as np
+
+    from tl_core.campaign.results import CampaignResults
+    from tl_core.reproduce.peb_control import SEEDS_THAT_HOP
+
+    committed = CampaignResults()
+    done = reproduce("peb-control", "--out", str(tmp_path / "report"), "--json")
+    assert done.returncode == 0, done.stderr
+    [figure] = json.loads(done.stdout)["figures"]
+    hops = next(c for c in figure["claims"] if "10^6" in c["claim"] and "T=200" in c["claim"])
+    survival = hops["per_seed"]["PEB survival"]
+    assert hops["seeds"] == list(range(0, 10_000, 1000)) and len(survival) == 10
+    share = np.mean([s >= 1_000_000 for s in survival])
+    expected = "holds" if share >= SEEDS_THAT_HOP else "fails" if share <= 0.3 else "inconclusive"
+    assert hops["verdict"] == expected
+    sampled = [r.evaluation for r in committed.variant_runs("why-fig6-sampled", "T200-sampled")]
+    assert len(sampled) == 20 and all(r["actions"] == "sampled" for r in sampled)
+    [note] = [n for n in figure["notes"] if "why-fig6-sampled" in n]
+    peb = [
+        r["median_survival"]
+        for r, run in zip(
+            sampled, committed.variant_runs("why-fig6-sampled", "T200-sampled"), strict=True
+        )
+        if run.agent == "peb"
+    ]
+    assert f"PEB median survival {np.median(peb):,.0f} " in note

@@ -583,6 +583,76 @@ def photo_finish_ta_gamma099_falling() -> float:
     return _photo_finish_mean("gamma0.99", "ta", "terminated_fraction")
 
 
+def _survival_records(variant: str, agent: str) -> list[dict]:
+    """Fig. 6's Hopper: each seed's survival record (episodes of up to 10^6 steps)."""
+    runs = [
+        run
+        for run in _campaign().runs.values()
+        if (run.experiment, run.variant, run.agent) == ("fig6-hopper", variant, agent)
+    ]
+    if not runs or any(run.evaluation is None for run in runs):
+        raise LookupError(f"fig6-hopper/{variant} is not measured in static/campaign")
+    return [run.evaluation for run in sorted(runs, key=lambda run: run.seed)]
+
+
+def _median_survival(variant: str, agent: str) -> float:
+    """The median over seeds of each seed's median survival."""
+    return float(np.median([r["median_survival"] for r in _survival_records(variant, agent)]))
+
+
+@claim("Fig. 6 campaign, Hopper T=200: seeds per agent", fmt="{:.0f}")
+def peb_hopper_seed_count() -> float:
+    return float(len(_survival_records("T200", "peb")))
+
+
+@claim("Fig. 6 campaign, Hopper T=200: the PEB seeds' median survival (steps)", fmt="{:,.0f}")
+def peb_hopper_median_survival_peb() -> float:
+    return _median_survival("T200", "peb")
+
+
+@claim("Fig. 6 campaign, Hopper T=200: the standard seeds' median survival (steps)", fmt="{:,.0f}")
+def peb_hopper_median_survival_standard() -> float:
+    return _median_survival("T200", "standard")
+
+
+@claim("Fig. 6 campaign, Hopper T=200: PEB seeds that hop 10^6 steps", fmt="{:.0f}")
+def peb_hopper_seeds_hopping_a_million() -> float:
+    records = _survival_records("T200", "peb")
+    return float(sum(r["median_survival"] >= r["cap"] for r in records))
+
+
+@claim("Fig. 6: the cap of an evaluation episode (steps)", paper=1e6, fmt="{:,.0f}")
+def peb_hopper_survival_cap() -> float:
+    return float(_survival_records("T200", "peb")[0]["cap"])
+
+
+@claim("Fig. 6 campaign, Hopper T=200: the shortest a PEB seed survives (steps)", fmt="{:,.0f}")
+def peb_hopper_shortest_survival_peb() -> float:
+    return float(min(r["median_survival"] for r in _survival_records("T200", "peb")))
+
+
+@claim("Fig. 6 campaign, Hopper T=200: the longest a standard seed survives (steps)", fmt="{:,.0f}")
+def peb_hopper_longest_survival_standard() -> float:
+    return float(max(r["median_survival"] for r in _survival_records("T200", "standard")))
+
+
+@claim("Fig. 6 campaign, Hopper T=200: the longest a PEB seed survives (steps)", fmt="{:,.0f}")
+def peb_hopper_longest_survival_peb() -> float:
+    return float(max(r["median_survival"] for r in _survival_records("T200", "peb")))
+
+
+@claim(
+    "Fig. 6 campaign, Hopper T=200: the PEB demo seed's median survival (the view's)", fmt="{:,.0f}"
+)
+def peb_hopper_typical_peb_survival() -> float:
+    from tl_core.campaign.demos import pick
+
+    demo = pick(_campaign(), "fig6-hopper", "T200", "peb")
+    if demo is None:
+        raise LookupError("fig6-hopper/T200 ships no policies in static/campaign")
+    return float(_campaign().runs[demo.run_key].evaluation["median_survival"])
+
+
 @claim("the effective horizon 1/(1-γ) at γ=0.99, in steps", fmt="{:.0f}")
 def effective_horizon_gamma099() -> float:
     from fractions import Fraction  # exact: 1 / (1 - 0.99) in floats is 99.99999999999991

@@ -4,7 +4,8 @@ Both agents trained on 200-step episodes. At the time limit the PEB agent bootst
 value of the state it reached (the limit is not the end of the task), the standard agent
 treats it as a terminal state it cannot see coming (to it, any step ends the episode with a
 chance of about 1 in 200). Played here without a limit
-(up to 10^6 steps, as evaluated), the PEB hopper keeps hopping while the standard one falls.
+(up to 10^6 steps, as evaluated), the PEB hopper keeps hopping past the limit while the standard
+one falls soon after it.
 Each lane follows its hopper and counts its steps; a fall is announced before the restart.
 
 `PEBLocomotionView` is the view for any such locomotion task (Walker2d reuses it).
@@ -76,7 +77,8 @@ class PEBHopperView(PEBLocomotionView):
     campaign = ("fig6-hopper", ("T200", "T300"))
     summary = (
         "Hopper-v5 trained on 200-step episodes, played here without a time limit (up to "
-        "10^6 steps). PEB bootstraps at the 200-step timeouts and learns a gait that lasts "
-        "far beyond them (the paper's: 10^6 steps); the standard agent treats them as the "
-        "end of the world and falls soon after 200."
+        "10^6 steps). PEB bootstraps at the 200-step timeouts and learns a gait that outlasts "
+        "them: on every campaign seed, though few hop the paper's 10^6 steps (lesson 8 gives "
+        "the numbers); the standard agent treats them as the end of the world and falls soon "
+        "after 200."
     )

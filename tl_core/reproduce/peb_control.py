@@ -107,8 +107,10 @@ def _survivals(records: list[dict[str, Any]], runs) -> str:
         mine = [rec for rec, run in zip(records, runs, strict=True) if run.agent == agent]
         survival = [float(rec["median_survival"]) for rec in mine]
         cap = int(mine[0]["cap"])
+        name = NAMES.get(agent, agent)
+        name = name if name.isupper() else name.lower()  # "PEB", "standard"
         parts.append(
-            f"{NAMES.get(agent, agent)} median survival {np.median(survival):,.0f} "
+            f"{name} median survival {np.median(survival):,.0f} "
             f"({sum(s >= cap for s in survival)} of {len(mine)} seeds reach {cap:,})"
         )
     return ", ".join(parts)
