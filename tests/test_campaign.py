@@ -339,6 +339,36 @@ def test_each_fig5_investigation_changes_one_thing_of_its_time_aware_runs(name, 
         assert {k for k in spec.config if spec.config[k] != before.get(k)} == changed
 
 
+@pytest.mark.parametrize(
+    ("name", "changed"),
+    [
+        ("why-fig6-ppo2", {"anneal_learning_rate", "clip_value_loss", "normalize_rewards"}),
+        ("why-fig6-gamma0.999", {"gamma"}),
+        ("why-fig6-v1-alive-bonus", {"termination_bonus"}),
+    ],
+)
+def test_each_fig6_investigation_changes_one_thing_of_its_peb_runs(name, changed):
+    from tl_core.campaign.experiments import BY_NAME
+
+    why, paper = BY_NAME[name], BY_NAME["fig6-hopper"]
+    [variant] = why.variants
+    base = {(s.agent, s.seed): s for s in runner.variant_specs(paper, paper.variants[0])}
+    asked = runner.variant_specs(why, variant)
+    assert [(s.agent, s.seed) for s in asked] == [("peb", seed) for seed in PAPER_SEEDS[:5]]
+    for spec in asked:
+        before = base[spec.agent, spec.seed].config
+        assert {k for k in spec.config if spec.config[k] != before.get(k)} == changed
+
+
+def test_the_sampled_action_investigation_is_fig6s_own_runs():
+    from tl_core.campaign.experiments import BY_NAME
+
+    why, paper = BY_NAME["why-fig6-sampled"], BY_NAME["fig6-hopper"]
+    keys = {s.key for s in runner.variant_specs(paper, paper.variants[0])}
+    assert {s.key for s in runner.variant_specs(why, why.variants[0])} == keys
+    assert why.measure == "survival-sampled"
+
+
 def test_investigations_run_by_name_only():
     status = tl("campaign", "status", "why-fig5-ppo2", "--json")
     assert status.returncode == 0, status.stderr

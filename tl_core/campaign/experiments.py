@@ -192,6 +192,21 @@ def _why_fig5(name: str, what: str, *overrides: str, steps: int = 2_000_000) -> 
     )
 
 
+def _why_fig6(name: str, what: str, *overrides: str) -> Experiment:
+    """Fig. 6's Hopper at T=200, where few PEB hoppers last 10^6 steps, with one thing
+    changed: the PEB agent alone (it is the one that fails), five seeds."""
+    return Experiment(
+        f"why-fig6-{name}",
+        "Fig. 6",
+        "hopper-peb",
+        ("peb",),
+        (Variant(f"T200-{name}", ("time_limit=200", "steps=3000000", *overrides)),),
+        f"as Fig. 6's Hopper at T=200 {what}; the PEB agent, seeds 0..4000, 3M steps.",
+        FIVE_SEEDS,
+        measure="survival",
+    )
+
+
 # Experiments that ask why a claim fails over the ten seeds: run by name
 # (`tl campaign run why-...`), not part of the paper's programme.
 INVESTIGATIONS: tuple[Experiment, ...] = (
@@ -222,15 +237,20 @@ INVESTIGATIONS: tuple[Experiment, ...] = (
         "drawn from the policy's Gaussian as in training, not its mean.",
         measure="survival-sampled",
     ),
-    Experiment(
-        "why-fig6-ppo2",
-        "Fig. 6",
-        "hopper-peb",
-        ("peb", "standard"),
-        (Variant("T200-ppo2", ("time_limit=200", "steps=3000000", *PPO2)),),
-        "as Fig. 6's Hopper at T=200, with ppo2's learning-rate annealing, value-loss clipping "
-        "and reward scaling.",
-        measure="survival",
+    _why_fig6(
+        "ppo2",
+        "with ppo2's learning-rate annealing, value-loss clipping and reward scaling",
+        *PPO2,
+    ),
+    _why_fig6(
+        "gamma0.999",
+        "with γ=0.999: a reward 1000 steps ahead weighs 0.37, not 0.00004",
+        "gamma=0.999",
+    ),
+    _why_fig6(
+        "v1-alive-bonus",
+        "with Gym v1's reward: the alive bonus paid on the falling step too",
+        "termination_bonus=1",
     ),
 )
 
