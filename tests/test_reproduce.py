@@ -159,3 +159,10 @@ def test_fig6_is_judged_from_the_committed_seeds_and_reports_its_investigations(
         if run.agent == "peb"
     ]
     assert f"PEB median survival {np.median(peb):,.0f} " in note
+    # a subset of the seeds reads the investigation's same seeds only
+    subset = reproduce("peb-control", "--seeds", "0,1000", "--out", str(tmp_path / "two"), "--json")
+    assert subset.returncode == 0, subset.stderr
+    [figure] = json.loads(subset.stdout)["figures"]
+    assert not [n for n in figure["notes"] if "Traceback" in n or "Error" in n]
+    [note] = [n for n in figure["notes"] if "why-fig6-sampled" in n]
+    assert "(0 of 2 seeds reach" in note or "(1 of 2 seeds reach" in note

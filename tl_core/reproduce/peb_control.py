@@ -83,12 +83,17 @@ def investigation_notes(ctx: Context) -> list[str]:
     notes = []
     for experiment in (e for e in INVESTIGATIONS if e.name.startswith("why-fig6-")):
         variant = experiment.variants[0].name
-        runs = ctx.campaign.variant_runs(experiment.name, variant) if ctx.campaign else []
+        runs = [
+            run
+            for run in (ctx.campaign.variant_runs(experiment.name, variant) if ctx.campaign else [])
+            if ctx.seeds is None or run.seed in ctx.seeds
+        ]
         label = f"Why the hopper falls, {experiment.name}: {experiment.budget}"
         if not runs or any(run.evaluation is None for run in runs):
             notes.append(f"{label} Not run yet: `tl campaign run {experiment.name}`.")
             continue
-        before = [ctx.evaluation(baseline[(r.agent, r.seed)]) for r in runs]
+        specs = [baseline.get((r.agent, r.seed)) for r in runs]
+        before = [None if spec is None else ctx.evaluation(spec) for spec in specs]
         if any(b is None for b in before):
             notes.append(f"{label} {_survivals([r.evaluation for r in runs], runs)}.")
             continue
