@@ -475,15 +475,24 @@ def _campaign():
     return CampaignResults()
 
 
-def _photo_finish_records(variant: str, agent: str) -> list[dict]:
-    runs = [
-        run
-        for run in _campaign().runs.values()
-        if (run.experiment, run.variant, run.agent) == ("fig5-photo-finish", variant, agent)
-    ]
-    if not runs or any(run.evaluation is None for run in runs):
-        raise LookupError(f"fig5-photo-finish/{variant} is not measured in static/campaign")
+def _campaign_runs(experiment: str, variant: str, agent: str) -> list:
+    """One agent's committed runs of a campaign variant, by seed."""
+    runs = [run for run in _campaign().variant_runs(experiment, variant) if run.agent == agent]
+    if not runs:
+        raise LookupError(f"{experiment}/{variant} has no {agent} runs in static/campaign")
+    return sorted(runs, key=lambda run: run.seed)
+
+
+def _campaign_records(experiment: str, variant: str, agent: str) -> list[dict]:
+    """Their evaluation records (the claim's measure, `tl_core.campaign.measures`)."""
+    runs = _campaign_runs(experiment, variant, agent)
+    if any(run.evaluation is None for run in runs):
+        raise LookupError(f"{experiment}/{variant} is not measured in static/campaign")
     return [run.evaluation for run in runs]
+
+
+def _photo_finish_records(variant: str, agent: str) -> list[dict]:
+    return _campaign_records("fig5-photo-finish", variant, agent)
 
 
 def _photo_finishes(variant: str, agent: str) -> float:
@@ -524,14 +533,7 @@ def photo_finish_typical_ta_end_step() -> float:
 
 
 def _photo_finish_runs(variant: str, agent: str) -> list:
-    runs = [
-        run
-        for run in _campaign().runs.values()
-        if (run.experiment, run.variant, run.agent) == ("fig5-photo-finish", variant, agent)
-    ]
-    if not runs:
-        raise LookupError(f"fig5-photo-finish/{variant} has no {agent} runs in static/campaign")
-    return runs
+    return _campaign_runs("fig5-photo-finish", variant, agent)
 
 
 def _photo_finish_mean(variant: str, agent: str, field: str) -> float:
@@ -585,14 +587,7 @@ def photo_finish_ta_gamma099_falling() -> float:
 
 def _survival_records(variant: str, agent: str) -> list[dict]:
     """Fig. 6's Hopper: each seed's survival record (episodes of up to 10^6 steps)."""
-    runs = [
-        run
-        for run in _campaign().runs.values()
-        if (run.experiment, run.variant, run.agent) == ("fig6-hopper", variant, agent)
-    ]
-    if not runs or any(run.evaluation is None for run in runs):
-        raise LookupError(f"fig6-hopper/{variant} is not measured in static/campaign")
-    return [run.evaluation for run in sorted(runs, key=lambda run: run.seed)]
+    return _campaign_records("fig6-hopper", variant, agent)
 
 
 def _median_survival(variant: str, agent: str) -> float:
