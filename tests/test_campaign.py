@@ -369,6 +369,19 @@ def test_the_sampled_action_investigation_is_fig6s_own_runs():
     assert why.measure == "survival-sampled"
 
 
+def test_status_counts_a_run_two_variants_share_once(tmp_path):
+    status = tl(
+        "campaign", "status", "fig6-hopper", "why-fig6-sampled", "--out", str(tmp_path), "--json"
+    )
+    assert status.returncode == 0, status.stderr
+    report = json.loads(status.stdout)
+    rows = {v["variant"]: v for v in report["variants"]}
+    assert rows["why-fig6-sampled/T200-sampled"]["steps"] == 0
+    assert rows["why-fig6-sampled/T200-sampled"]["runs_of"] == "fig6-hopper/T200"
+    assert rows["fig6-hopper/T200"]["runs_of"] is None
+    assert report["steps_left"] == sum(v["steps"] for v in rows.values()) == 150_000_000
+
+
 def test_investigations_run_by_name_only():
     status = tl("campaign", "status", "why-fig5-ppo2", "--json")
     assert status.returncode == 0, status.stderr

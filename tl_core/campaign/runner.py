@@ -340,6 +340,16 @@ def write_atomically(path: Path, text: str) -> None:
     os.replace(temporary, path)
 
 
+def shares_runs_of(item: VariantState, others: Sequence[VariantState]) -> str | None:
+    """The other variant whose runs are all of this one's (the same run keys), if any: an
+    investigation that measures a paper experiment's runs again trains none of its own."""
+    keys = {spec.key for spec in item.specs}
+    for other in others:
+        if _label(other) != _label(item) and keys <= {spec.key for spec in other.specs}:
+            return _label(other)
+    return None
+
+
 def estimate(
     items: Sequence[VariantState],
     out: Path,
@@ -351,12 +361,16 @@ def estimate(
     campaign has measured so far (or `DEFAULT_WORKER_RATE` per worker). `done_steps`: steps
     the unwritten variants have already done, by label (packed progress)."""
     done_steps = done_steps or {}
-    left = sum(
-        max(0, item.steps - done_steps.get(_label(item), 0))
-        * STEP_COST.get(item.experiment.preset, 1.0)
-        for item in items
-        if item.state in ("missing", "stale")
-    )
+    left = 0.0
+    counted: set[str] = set()  # a run that two variants share (same run key) trains once
+    for item in items:
+        if item.state not in ("missing", "stale"):
+            continue
+        own = sum(int(s.config["steps"]) for s in item.specs if s.key not in counted)
+        counted.update(s.key for s in item.specs)
+        left += max(0, own - done_steps.get(_label(item), 0)) * STEP_COST.get(
+            item.experiment.preset, 1.0
+        )
     rate = measured_rate([*items, *measured_from], out) or DEFAULT_WORKER_RATE
     per_second = rate * max(1, workers)
     return {

@@ -166,19 +166,22 @@ def _status(args, emit, runner, chosen, out: Path, folder: Path, cores: int) -> 
     estimate = runner.estimate(
         items, out, workers, everything, {k: p.steps for k, p in carried.items()}
     )
+    shared = {_name(s): runner.shares_runs_of(s, everything) for s in items}
     rows = [
         {
             "variant": _name(s),
             "figure": s.experiment.figure,
             "state": s.state,
-            "steps": s.steps,
+            "steps": 0 if shared[_name(s)] else s.steps,
             "packed_steps": carried[_name(s)].steps if _name(s) in carried else 0,
+            "runs_of": shared[_name(s)],
         }
         for s in items
     ]
     lines = [
         f"{r['variant']:<40} {r['figure']:<11} {r['state']:<10} {r['steps']:>13,}"
         + (f"  ({r['packed_steps']:,} packed)" if r["packed_steps"] else "")
+        + (f"  (measures {r['runs_of']}'s runs)" if r["runs_of"] else "")
         for r in rows
     ]
     lines.append(
