@@ -29,3 +29,16 @@ def browser():
         chromium = launch_chromium(playwright)
         yield chromium
         chromium.close()
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """One torch thread, as every training worker runs (`tl_core.train_ppo`). Over several
+    threads PyTorch splits a batched product by its size, so a seed's rounding would depend
+    on the size of its group."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

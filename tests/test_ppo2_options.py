@@ -16,6 +16,8 @@ from tl_core.presets import get_preset, resolve
 from tl_core.runs.spec import specs_for
 from tl_core.time_limits import STANDARD
 
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 BASE = PPOConfig(env_id="Hopper-v5", time_limit=1000, rollout_steps=512)
 BOTH = dataclasses.replace(BASE, anneal_learning_rate=True, clip_value_loss=True)
 

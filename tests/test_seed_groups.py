@@ -11,6 +11,7 @@ import torch
 import tl_core  # noqa: F401
 from tl_core.agents.ppo import PPO, PPOConfig
 
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 SEED = 1000
 # (group, where SEED sits in it): alone, last of 3, inside 10, first of 11
 GROUPS = [
@@ -44,7 +45,7 @@ def assert_same(a, b) -> None:
 
 
 @pytest.fixture(scope="module")
-def hopper_alone():
+def hopper_alone(one_torch_thread):
     return state_after(HOPPER, GROUPS[0])
 
 
