@@ -129,6 +129,45 @@ def test_fig6_claims_judge_seeds_and_never_hold_on_episodes_shorter_than_the_cla
     assert "600" in hops.measured
 
 
+def test_fig6s_standard_agent_at_t1000_is_drawn_and_judged_beside_the_t300_panel():
+    """The paper trains standard PPO "with the default time limit (T=1000) for comparison":
+    it joins the Hopper's T=300 panel, not T=200's, and PEB trained at 300 is judged against
+    it; a task without a shorter panel keeps its own."""
+    from types import SimpleNamespace
+
+    from tl_core.reproduce.peb_control import _short_training_claim, reference_panels
+
+    def runs(*agents):
+        return [SimpleNamespace(agent=a, seed=s) for a in agents for s in range(0, 3000, 1000)]
+
+    groups = {
+        ("hopper-peb", 200): runs("peb", "standard"),
+        ("hopper-peb", 300): runs("peb", "standard"),
+        ("hopper-peb", 1000): runs("standard"),
+        ("walker-peb", 1000): runs("standard"),
+    }
+    assert reference_panels(groups) == {("hopper-peb", 1000): ("hopper-peb", 300)}
+
+    def records(returns):
+        return [
+            {"mean_discounted_return": r, "median_survival": 300.0, "cap": 10**6} for r in returns
+        ]
+
+    key, reference = ("hopper-peb", 300), ("hopper-peb", 1000)
+    verdicts = [
+        _short_training_claim(key, records(peb), reference, records(std), groups).verdict
+        for peb, std in (
+            ([280, 282, 281], [260, 262, 261]),
+            ([270, 250, 260], [262, 258, 259]),
+            ([240, 241, 242], [260, 262, 261]),
+        )
+    ]
+    assert verdicts == ["holds", "inconclusive", "fails"]
+    claim = _short_training_claim(key, records([1, 2, 3]), reference, records([4, 5, 6]), groups)
+    assert claim.seeds == [0, 1000, 2000] and "T=1000" in claim.claim
+    assert claim.per_seed["standard (T=1000) discounted return"] == [4, 5, 6]
+
+
 def test_fig6_is_judged_from_the_committed_seeds_and_reports_its_investigations(tmp_path):
     """Fig. 6's Hopper at T=200 as committed: the 10^6-step claim's verdict follows from the
     per-seed survival by its stated rule, and the sampled-action investigation's note gives

@@ -21,6 +21,7 @@ EXPERIMENTS = ("fig6-hopper", "fig6-walker", "fig6-cube-pusher")
 # "learns to hop for at least 10^6 time steps": a seed does when its median episode does; the
 # claim holds when this share of the PEB seeds do, fails at or below 1 - this share
 SEEDS_THAT_HOP = 0.7
+HOPS_WHEN_TRAINED_AT = 200  # the paper claims it of the Hopper trained on 200-step episodes
 
 
 class PEBControl:
@@ -40,7 +41,8 @@ class PEBControl:
         groups: dict[tuple[str, int], list[RunSpec]] = {}
         for spec in sorted(specs, key=lambda s: s.seed):
             groups.setdefault((spec.preset, int(spec.config["time_limit"])), []).append(spec)
-        panels = list(groups)
+        references = reference_panels(groups)
+        panels = [key for key in groups if key not in references]
         fig = make_subplots(1, len(panels), subplot_titles=[f"{p}, T={t}" for p, t in panels])
         claims: list[ClaimResult] = []
         notes: list[str] = []
@@ -51,11 +53,19 @@ class PEBControl:
             for agent, runs in by_agent(group).items():
                 steps, mean, stderr = mean_curve(ctx, runs, curve_key)
                 band(fig, steps, mean, stderr, agent, NAMES[agent], 1, column, column == 1)
+            homed = [ref for ref, home in references.items() if home == key]
+            for preset, limit in homed:  # the figure's standard agent at T=1000, in grey
+                steps, mean, stderr = mean_curve(ctx, groups[preset, limit], curve_key)
+                name = f"{NAMES['standard']} (T={limit})"
+                band(fig, steps, mean, stderr, f"standard-T{limit}", name, 1, column)
             agents = by_agent(group)
             if set(agents) != {"peb", "standard"}:
-                continue  # standard alone (T=1000): the figure's reference curve
+                continue
             records = {a: [_record(ctx, s, notes) for s in runs] for a, runs in agents.items()}
             claims += _claims(key, records, [s.seed for s in agents["peb"]])
+            for ref in homed:
+                reference = [_record(ctx, s, notes) for s in groups[ref]]
+                claims.append(_short_training_claim(key, records["peb"], ref, reference, groups))
         if not ctx.quick:
             notes += investigation_notes(ctx)
         fig.update_layout(
@@ -71,6 +81,63 @@ class PEBControl:
             [fig],
             sorted(set(notes)),
         )
+
+
+def reference_panels(
+    groups: dict[tuple[str, int], list[RunSpec]],
+) -> dict[tuple[str, int], tuple[str, int]]:
+    """Each group of the standard agent alone (Fig. 6's standard PPO "trained with the default
+    time limit (T=1000) for comparison"), and the PEB-and-standard panel of the same task it
+    is drawn in and compared with: the one with the longest limit below its own. A group with
+    no such panel keeps a panel of its own."""
+    paired = [key for key, group in groups.items() if set(by_agent(group)) == {"peb", "standard"}]
+    homes = {}
+    for preset, limit in groups:
+        if set(by_agent(groups[preset, limit])) != {"standard"}:
+            continue
+        below = [key for key in paired if key[0] == preset and key[1] < limit]
+        if below:
+            homes[preset, limit] = max(below, key=lambda key: key[1])
+    return homes
+
+
+def _short_training_claim(
+    key: tuple[str, int],
+    peb: list[dict[str, Any]],
+    reference_key: tuple[str, int],
+    reference: list[dict[str, Any]],
+    groups: dict[tuple[str, int], list[RunSpec]],
+) -> ClaimResult:
+    """ "Training on short interactions is sufficient": PEB trained at the panel's limit
+    against standard PPO trained at the reference's longer one, on the same evaluation."""
+    (preset, limit), (_, long_limit) = key, reference_key
+    found = compare(
+        [float(r["mean_discounted_return"]) for r in peb],
+        [float(r["mean_discounted_return"]) for r in reference],
+    )
+    cap = int(peb[0]["cap"])
+    return ClaimResult(
+        "Fig. 6",
+        f"{preset}: trained on {limit}-step episodes, PEB outperforms the standard PPO trained "
+        f"with the default time limit (T={long_limit}): training on short interactions is "
+        "sufficient",
+        f"per seed, the discounted return of evaluation episodes of up to {cap:,} steps: PEB "
+        f"(T={limit}) minus standard (T={long_limit}); holds when over 0 by 2 s.e.",
+        f"discounted return: PEB (T={limit}) {found.mean_a:.1f} ± {found.se_a:.1f}, standard "
+        f"(T={long_limit}) {found.mean_b:.1f} ± {found.se_b:.1f}; median survival: PEB "
+        f"{np.median([r['median_survival'] for r in peb]):,.0f}, standard "
+        f"{np.median([r['median_survival'] for r in reference]):,.0f} of {cap:,} steps",
+        found.verdict,
+        [s.seed for s in groups[key] if s.agent == "peb"],
+        {
+            f"PEB (T={limit}) discounted return": [r["mean_discounted_return"] for r in peb],
+            f"standard (T={long_limit}) discounted return": [
+                r["mean_discounted_return"] for r in reference
+            ],
+        },
+        found.difference,
+        found.se,
+    )
 
 
 def investigation_notes(ctx: Context) -> list[str]:
@@ -185,7 +252,8 @@ def _claims(
             f"discounted return: PEB {better.mean_a:.1f} ± {better.se_a:.1f}, standard "
             f"{better.mean_b:.1f} ± {better.se_b:.1f}; median survival: PEB "
             f"{np.median(survival['peb']):,.0f}, standard {np.median(survival['standard']):,.0f} "
-            f"of {cap:,} steps",
+            f"of {cap:,} steps; seeds reaching {cap:,}: PEB {_reaching(survival['peb'], cap)}, "
+            f"standard {_reaching(survival['standard'], cap)}",
             better.verdict,
             seeds,
             per_seed,
@@ -193,7 +261,7 @@ def _claims(
             better.se,
         )
     ]
-    if preset == "hopper-peb":
+    if preset == "hopper-peb" and limit == HOPS_WHEN_TRAINED_AT:
         hopping = [s >= cap for s in survival["peb"]]
         share = float(np.mean(hopping))
         if cap < DEFAULT_CAP:
@@ -223,3 +291,7 @@ def _claims(
             )
         )
     return claims
+
+
+def _reaching(survival: list[float], cap: int) -> str:
+    return f"{sum(s >= cap for s in survival)} of {len(survival)}"
