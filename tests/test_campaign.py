@@ -232,6 +232,14 @@ def test_a_measured_experiment_stores_each_policys_evaluation_and_measures_what_
     # the same numbers again: the evaluation episodes' seeds are fixed
     assert [e["evaluation"] for e in json.loads(path.read_text())["runs"]] == first
     assert said[0] == "tiny-photo-finish/short: measuring (photo-finish)"
+    # measured on two processes at once, each policy gets the same evaluation
+    result = json.loads(path.read_text())
+    for entry in result["runs"]:
+        del entry["evaluation"]
+    path.write_text(json.dumps(result))
+    [item] = runner.states(out, [TINY_HOPPER])
+    assert runner.measure_variant(item, out, workers=2) == path
+    assert [e["evaluation"] for e in json.loads(path.read_text())["runs"]] == first
 
 
 def test_of_several_interrupted_runs_of_one_key_the_campaign_resumes_the_furthest(tmp_path):

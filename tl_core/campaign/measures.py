@@ -79,3 +79,15 @@ MEASURES: dict[str, Callable[[Any, dict[str, Any]], dict[str, Any]]] = {
     "survival-sampled": sampled_survival,
     "targets": targets,
 }
+
+
+def evaluate_policy_file(measure: str, path: str) -> dict[str, Any]:
+    """The evaluation `measure` of the policy file at `path`, with one torch thread (the
+    measuring processes share the cores, as training workers do)."""
+    import torch
+
+    from tl_core.checkpoints import load_checkpoint
+
+    torch.set_num_threads(1)
+    checkpoint = load_checkpoint(path)
+    return MEASURES[measure](checkpoint["policy"], checkpoint["config"])

@@ -240,25 +240,43 @@ def export(manager, item: VariantState, run_ids: Sequence[str], out: Path) -> Pa
     return path
 
 
-def measure_variant(item: VariantState, out: Path) -> Path:
+def measure_variant(item: VariantState, out: Path, workers: int = 1) -> Path:
     """Run the claim's evaluation (`campaign.measures`) on each shipped policy of a written
-    variant that has none yet, and write the variant again after each one (an interrupted
-    measuring loses at most one policy's evaluation)."""
-    from tl_core.campaign.measures import MEASURES
-    from tl_core.checkpoints import load_checkpoint
+    variant that has none yet, on `workers` processes, and write the variant again after each
+    one (an interrupted measuring loses at most the evaluations under way)."""
+    from tl_core.campaign.measures import evaluate_policy_file
 
-    measure = MEASURES[item.experiment.measure]
     path = result_path(out, item.experiment, item.variant)
     result = load_result(path)
     if result is None:
         raise RuntimeError(f"{path} is missing: nothing to measure")
-    for entry in result["runs"]:
-        if "evaluation" in entry:
-            continue
-        checkpoint = load_checkpoint(out / entry["policy"])
-        entry["evaluation"] = measure(checkpoint["policy"], checkpoint["config"])
-        write_atomically(path, dump(result))
+    pending = [entry for entry in result["runs"] if "evaluation" not in entry]
+    tasks = [(item.experiment.measure, str(out / entry["policy"])) for entry in pending]
+    if workers <= 1 or len(tasks) <= 1:
+        for entry, task in zip(pending, tasks, strict=True):
+            entry["evaluation"] = evaluate_policy_file(*task)
+            write_atomically(path, dump(result))
+        return path
+    import multiprocessing
+
+    # spawn: a fresh interpreter per worker, as the run manager's (no forked torch state)
+    pool = multiprocessing.get_context("spawn").Pool(min(workers, len(tasks)))
+    try:
+        for index, evaluation in pool.imap_unordered(_evaluate_indexed, enumerate(tasks)):
+            pending[index]["evaluation"] = evaluation
+            write_atomically(path, dump(result))
+        pool.close()
+    finally:
+        pool.terminate()  # an error or an interrupt must not wait out 10^6-step episodes
+        pool.join()
     return path
+
+
+def _evaluate_indexed(task: tuple[int, tuple[str, str]]) -> tuple[int, dict[str, Any]]:
+    from tl_core.campaign.measures import evaluate_policy_file
+
+    index, (measure, policy) = task
+    return index, evaluate_policy_file(measure, policy)
 
 
 def dump(result: dict[str, Any]) -> str:

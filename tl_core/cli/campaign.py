@@ -40,6 +40,9 @@ def add_campaign_parser(commands, parser_class) -> None:
     add_store_options(pack)
     add_executor_options(run)
     status.add_argument("--workers", type=int, help="for the estimate (default: one per core)")
+    measure.add_argument(
+        "--workers", type=int, help="processes measuring at once (default: one per core)"
+    )
 
 
 def cmd_campaign(args: argparse.Namespace, emit) -> int:
@@ -89,12 +92,15 @@ def _campaign(args: argparse.Namespace, emit) -> int:
     if args.action == "pack":
         return _pack(args, emit, runner, chosen, out, progress_dir)
     if args.action == "measure":
+        workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+        if workers < 1:
+            raise UsageError(f"--workers must be at least 1, got {workers}")
         items = [s for s in runner.states(out, chosen) if s.state == "unmeasured"]
         say = (lambda line: print(line, file=sys.stderr, flush=True)) if args.json else print
         written = []
         for item in items:
-            say(f"{_name(item)}: measuring ({item.experiment.measure})")
-            written.append(str(runner.measure_variant(item, out)))
+            say(f"{_name(item)}: measuring ({item.experiment.measure}, {workers} workers)")
+            written.append(str(runner.measure_variant(item, out, workers)))
         emit({"written": written}, f"{len(written)} variants measured")
         return 0
     from tl_core.cli.common import open_manager
