@@ -3,6 +3,7 @@ change of the runs makes it stale, and its command's answers to bad input."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sqlite3
 import subprocess
@@ -388,6 +389,15 @@ def test_status_counts_a_run_two_variants_share_once(tmp_path):
     assert rows["why-fig6-sampled/T200-sampled"]["runs_of"] == "fig6-hopper/T200"
     assert rows["fig6-hopper/T200"]["runs_of"] is None
     assert report["steps_left"] == sum(v["steps"] for v in rows.values()) == 150_000_000
+    # with Fig. 6's runs written, the investigation that measures them has nothing to train
+    from tl_core.campaign.experiments import BY_NAME
+
+    paper, why = BY_NAME["fig6-hopper"], BY_NAME["why-fig6-sampled"]
+    written = [
+        dataclasses.replace(state, state="done") for state in runner.states(tmp_path, [paper])
+    ]
+    [missing] = runner.states(tmp_path, [why])
+    assert runner.estimate([missing], tmp_path, 2, written)["steps_left"] == 0
 
 
 def test_investigations_run_by_name_only():

@@ -380,7 +380,13 @@ def estimate(
     the unwritten variants have already done, by label (packed progress)."""
     done_steps = done_steps or {}
     left = 0.0
-    counted: set[str] = set()  # a run that two variants share (same run key) trains once
+    # a run that two variants share (same run key) trains once, and not at all when written
+    counted = {
+        spec.key
+        for item in (*items, *measured_from)
+        if item.state in ("done", "unmeasured")
+        for spec in item.specs
+    }
     for item in items:
         if item.state not in ("missing", "stale"):
             continue
