@@ -134,10 +134,11 @@ def test_every_player_plays_the_governed_share_of_its_own_rate(monkeypatch):
     playing = player(frame_hz=50.0)
     playing.set_playing(True)
     now = time.monotonic()
-    assert playing.tick(now) == pytest.approx(now + 0.02)
+    # absolute tolerances: a relative one scales with the machine's uptime (time.monotonic)
+    assert playing.tick(now) == pytest.approx(now + 0.02, abs=1e-9)
     governor.observe(1.0), governor.observe(1.0)  # two steps down
     later = now + 0.02
-    assert playing.tick(later) == pytest.approx(later + 0.02 / STEPS[2])
+    assert playing.tick(later) == pytest.approx(later + 0.02 / STEPS[2], abs=1e-9)
     playing.close()
 
 

@@ -315,7 +315,9 @@ class PolicyPlayer:
             return None
         mirroring = self.display is not None and not self.leads
         period = (self.mirror_seconds if mirroring else self.frame_seconds) / scale
-        self._next_frame = max(self._next_frame + period, now)
+        # the first frame after a start or a pause sets the cadence; later ones keep it
+        start = now if last is None else self._next_frame
+        self._next_frame = max(start + period, now)
         return self._next_frame
 
     def frame(self, elapsed: float) -> None:
