@@ -92,9 +92,7 @@ def _campaign(args: argparse.Namespace, emit) -> int:
     if args.action == "pack":
         return _pack(args, emit, runner, chosen, out, progress_dir)
     if args.action == "measure":
-        workers = (os.cpu_count() or 1) if args.workers is None else args.workers
-        if workers < 1:
-            raise UsageError(f"--workers must be at least 1, got {workers}")
+        workers = _workers(args, os.cpu_count() or 1)
         items = [s for s in runner.states(out, chosen) if s.state == "unmeasured"]
         say = (lambda line: print(line, file=sys.stderr, flush=True)) if args.json else print
         written = []
@@ -163,9 +161,7 @@ def _status(args, emit, runner, chosen, out: Path, folder: Path, cores: int) -> 
     from tl_core.campaign.experiments import EXPERIMENTS
     from tl_core.campaign.progress import packed
 
-    workers = cores if args.workers is None else args.workers
-    if workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {workers}")
+    workers = _workers(args, cores)
     items = runner.states(out, chosen)
     everything = runner.states(out, EXPERIMENTS)  # the rate measured over all that is written
     carried = packed(items, folder)
@@ -197,6 +193,14 @@ def _status(args, emit, runner, chosen, out: Path, folder: Path, cores: int) -> 
     )
     emit({"variants": rows, **estimate, "workers": workers}, "\n".join(lines))
     return 0
+
+
+def _workers(args, cores: int) -> int:
+    """`--workers`, one per core by default; fewer than one is a usage error."""
+    workers = cores if args.workers is None else args.workers
+    if workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {workers}")
+    return workers
 
 
 def _name(state) -> str:
