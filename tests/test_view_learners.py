@@ -148,12 +148,16 @@ def test_last_moment_reinforce_plots_its_policy_beside_the_exact_answer(server, 
     menu = page.get_by_role("combobox", name="Learner").locator("visible=true")
     menu.click()
     page.get_by_role("option", name=REINFORCE, exact=True).locator("visible=true").click()
-    wait_until_status(page, "6 done", timeout=120)  # REINFORCE and TA REINFORCE, 3 seeds each
-    for _ in range(20):
+    # The Q-learners' status also reads "6 done" until the change reaches the server, so the
+    # plot itself says when REINFORCE's runs (3 seeds each) are in.
+    for _ in range(240):
         page.wait_for_timeout(500)
         curves = plotted_curves(page)
         if "TA REINFORCE: learned" in curves and "REINFORCE: learned" in curves:
             break
+    wait_until_status(page, "6 done")
+    page.wait_for_timeout(1000)  # the plot is sent right after the status line
+    curves = plotted_curves(page)
     save_page(page, "last-moment-reinforce")
     assert "Standard: learned" not in curves  # only the learner chosen
     # T=3: never jump without the time; with it, jump at the last step only (0.1: the softmax
