@@ -595,6 +595,11 @@ def _median_survival(variant: str, agent: str) -> float:
     return float(np.median([r["median_survival"] for r in _survival_records(variant, agent)]))
 
 
+def _seeds_reaching_the_cap(variant: str, agent: str) -> float:
+    """How many seeds' median evaluation episode lasts the whole cap."""
+    return float(sum(r["median_survival"] >= r["cap"] for r in _survival_records(variant, agent)))
+
+
 @claim("Fig. 6 campaign, Hopper T=200: seeds per agent", fmt="{:.0f}")
 def peb_hopper_seed_count() -> float:
     return float(len(_survival_records("T200", "peb")))
@@ -612,8 +617,22 @@ def peb_hopper_median_survival_standard() -> float:
 
 @claim("Fig. 6 campaign, Hopper T=200: PEB seeds that hop 10^6 steps", fmt="{:.0f}")
 def peb_hopper_seeds_hopping_a_million() -> float:
-    records = _survival_records("T200", "peb")
-    return float(sum(r["median_survival"] >= r["cap"] for r in records))
+    return _seeds_reaching_the_cap("T200", "peb")
+
+
+@claim("Fig. 6 campaign, Hopper T=300: PEB seeds that hop 10^6 steps", fmt="{:.0f}")
+def peb_hopper_t300_seeds_hopping_a_million() -> float:
+    return _seeds_reaching_the_cap("T300", "peb")
+
+
+@claim("Fig. 6 campaign, Hopper T=300: the PEB seeds' median survival (steps)", fmt="{:,.0f}")
+def peb_hopper_t300_median_survival_peb() -> float:
+    return _median_survival("T300", "peb")
+
+
+@claim("Fig. 6 campaign, Hopper T=300: the standard seeds' median survival (steps)", fmt="{:,.0f}")
+def peb_hopper_t300_median_survival_standard() -> float:
+    return _median_survival("T300", "standard")
 
 
 @claim("Fig. 6: the cap of an evaluation episode (steps)", paper=1e6, fmt="{:,.0f}")
