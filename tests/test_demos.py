@@ -41,3 +41,44 @@ def test_an_imported_demo_is_a_finished_run_under_its_campaign_key(tmp_path):
     assert arrays
     store.delete(run["id"])
     assert demo.policy.is_file()  # the shipped policy stays
+
+
+def bare_peb_hopper(time_limit: int):
+    """The PEB hopper view's run logic without a browser: its controls as plain values."""
+    from types import SimpleNamespace
+
+    from app.views.peb_hopper import PEBHopperView
+    from tl_core.campaign.demos import demo_variants
+
+    view = PEBHopperView.__new__(PEBHopperView)
+    view.demos = demo_variants(*PEBHopperView.campaign)
+    view.demo = view.demos[0]
+    view.compare_box = SimpleNamespace(value=True)
+    view.ta_box, view.peb_box = SimpleNamespace(value=False), SimpleNamespace(value=True)
+    view.gamma_slider, view.demo_note = None, None
+    view.time_limit_slider = SimpleNamespace(value=time_limit, label="Time limit T")
+    view.seeds_slider = SimpleNamespace(value=3, label="Seeds")
+    return view
+
+
+def test_the_time_limit_a_view_is_set_to_plays_the_campaign_variant_trained_at_it():
+    """The PEB hopper starts on Fig. 6's T=200 runs; set to 300 it plays the T=300 runs (their
+    own typical seeds, under their campaign keys, so the shipped policies play at once); set
+    to a limit the campaign did not train, the preset's seeds and no campaign note."""
+    results = CampaignResults()
+    keys = {
+        (run.variant, run.agent, run.seed): run.entry["run_key"]
+        for run in results.runs.values()
+        if run.experiment == "fig6-hopper"
+    }
+    for time_limit, variant in ((200, "T200"), (300, "T300")):
+        view = bare_peb_hopper(time_limit)
+        assert view.playing_demo().variant == variant
+        for label, agent in (("PEB", "peb"), ("Standard", "standard")):
+            specs = view.specs()[label]
+            assert specs[0].seed == pick(results, "fig6-hopper", variant, agent).seed
+            assert [s.key for s in specs] == [keys[(variant, agent, s.seed)] for s in specs]
+        assert f"fig6-hopper, {variant}" in view._demo_text()
+    elsewhere = bare_peb_hopper(250)
+    assert elsewhere.playing_demo() is None and elsewhere._demo_text() == ""
+    assert [s.seed for s in elsewhere.specs()["PEB"]] == [0, 1000, 2000]

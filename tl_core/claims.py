@@ -659,11 +659,22 @@ def peb_hopper_longest_survival_peb() -> float:
     "Fig. 6 campaign, Hopper T=200: the PEB demo seed's median survival (the view's)", fmt="{:,.0f}"
 )
 def peb_hopper_typical_peb_survival() -> float:
+    return _typical_peb_survival("T200")
+
+
+@claim(
+    "Fig. 6 campaign, Hopper T=300: the PEB demo seed's median survival (the view's)", fmt="{:,.0f}"
+)
+def peb_hopper_t300_typical_peb_survival() -> float:
+    return _typical_peb_survival("T300")
+
+
+def _typical_peb_survival(variant: str) -> float:
     from tl_core.campaign.demos import pick
 
-    demo = pick(_campaign(), "fig6-hopper", "T200", "peb")
+    demo = pick(_campaign(), "fig6-hopper", variant, "peb")
     if demo is None:
-        raise LookupError("fig6-hopper/T200 ships no policies in static/campaign")
+        raise LookupError(f"fig6-hopper/{variant} ships no policies in static/campaign")
     return float(_campaign().runs[demo.run_key].evaluation["median_survival"])
 
 

@@ -24,7 +24,7 @@ from app.plot_window import PlotWindow
 from app.stand_ins import StandIn, nearest_stored
 from app.throttle import Throttle
 from app.ticker import Ticker
-from tl_core.campaign.demos import DemoVariant, demo_variant
+from tl_core.campaign.demos import DemoVariant, demo_variants
 from tl_core.presets import PresetError, get_preset, resolve
 from tl_core.runs import specs_for
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
@@ -74,7 +74,9 @@ class View:
         self._settle: threading.Timer | None = None
         self._tickers: list[Ticker] = []
         self.stand_ins = {}
-        self.demo = demo_variant(*self.campaign) if self.campaign else None
+        # the written campaign variants the view can play; the first is where it starts
+        self.demos = demo_variants(*self.campaign) if self.campaign else []
+        self.demo = self.demos[0] if self.demos else None
         self.config, _ = resolve(get_preset(self.preset), self._campaign_overrides())
         self.folder = self.gui.add_folder(self.title)
         with self.folder:
@@ -143,17 +145,26 @@ class View:
     def _campaign_overrides(self) -> list[str]:
         return list(self.demo.overrides) if self.demo else []
 
+    def playing_demo(self) -> DemoVariant | None:
+        """The campaign variant whose settings the controls give now (e.g. the PEB hopper
+        moved from T=200 to T=300), whose seeds and runs the view plays; None when the
+        settings are no written variant's."""
+        if not self.demos:
+            return None
+        preset = get_preset(self.preset)
+        now, _ = resolve(preset, self._campaign_overrides() + self.overrides())
+        for demo in self.demos:
+            if resolve(preset, list(demo.overrides))[0] == now:
+                return demo
+        return None
+
     def plays_campaign(self) -> bool:
-        """Whether the settings are the campaign variant's: its seeds, and its runs."""
-        if self.demo is None:
-            return False
-        start, _ = resolve(get_preset(self.preset), self._campaign_overrides())
-        now, _ = resolve(get_preset(self.preset), self._campaign_overrides() + self.overrides())
-        return now == start
+        """Whether the settings are a campaign variant's: its seeds, and its runs."""
+        return self.playing_demo() is not None
 
     def _demo_text(self) -> str:
-        demo = self.demo
-        if demo is None or not self.plays_campaign():
+        demo = self.playing_demo()
+        if demo is None:
             return ""
         agents = "; ".join(
             f"{Switches.parse(agent).label}: {pick.describe()}"
@@ -193,8 +204,9 @@ class View:
     def seeds_for(self, variant: Switches) -> list[int]:
         """The seeds of one agent: while the settings are the campaign's, its demo seed first
         (the typical one of the ten), then the campaign's others."""
-        if self.demo is not None and variant.name in self.demo.demos and self.plays_campaign():
-            return self.demo.seeds_for(variant.name, len(self.seeds()))
+        demo = self.playing_demo()
+        if demo is not None and variant.name in demo.demos:
+            return demo.seeds_for(variant.name, len(self.seeds()))
         return self.seeds()
 
     def specs(self) -> dict[str, list]:

@@ -1,6 +1,7 @@
 """The PEB hopper (the paper's Fig. 6 and section 1): it keeps hopping.
 
-Both agents trained on 200-step episodes. At the time limit the PEB agent bootstraps from the
+Both agents trained on 200-step episodes (300 with the time-limit slider, the campaign's
+other variant). At the time limit the PEB agent bootstraps from the
 value of the state it reached (the limit is not the end of the task), the standard agent
 treats it as a terminal state it cannot see coming (to it, any step ends the episode with a
 chance of about 1 in 200). Played here without a limit
@@ -75,10 +76,11 @@ class PEBHopperView(PEBLocomotionView):
     title = view_title("peb-hopper")
     preset = "hopper-peb"
     campaign = ("fig6-hopper", ("T200", "T300"))
+    time_limit_range = (100, 1000)  # the training episodes' limit: play has none
     summary = (
-        "Hopper-v5 trained on 200-step episodes, played here without a time limit (up to "
-        "10^6 steps). PEB bootstraps at the 200-step timeouts and learns a gait that outlasts "
-        "them: on every campaign seed, though few hop the paper's 10^6 steps (lesson 8 gives "
-        "the numbers); the standard agent treats them as the end of the world and falls soon "
-        "after 200."
+        "Hopper-v5 trained on 200-step episodes (the Time limit T slider: 300 plays the "
+        "campaign's other setting), played here without a time limit (up to 10^6 steps). PEB "
+        "bootstraps at the timeouts and learns a gait that outlasts them: on every campaign "
+        "seed at T=200, though few hop the paper's 10^6 steps (lesson 8 gives the numbers); "
+        "the standard agent treats them as the end of the world and falls soon after."
     )

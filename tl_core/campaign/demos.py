@@ -106,16 +106,17 @@ class DemoVariant:
         return [first, *rest][:count]
 
 
-def demo_variant(
+def demo_variants(
     experiment: str, variants: Sequence[str], results: CampaignResults | None = None
-) -> DemoVariant | None:
-    """The first of `variants` that is written with policies for every agent, or None."""
+) -> list[DemoVariant]:
+    """Those of `variants` that are written with policies for every agent, in their order."""
     from tl_core.campaign.experiments import BY_NAME
     from tl_core.campaign.results import committed
 
     results = committed() if results is None else results
     chosen = BY_NAME[experiment]
     by_name = {variant.name: variant for variant in chosen.variants}
+    written = []
     for name in variants:
         variant = by_name[name]
         demos = {}
@@ -125,8 +126,16 @@ def demo_variant(
                 break
             demos[agent] = demo
         else:
-            return DemoVariant(experiment, name, variant.overrides, demos)
-    return None
+            written.append(DemoVariant(experiment, name, variant.overrides, demos))
+    return written
+
+
+def demo_variant(
+    experiment: str, variants: Sequence[str], results: CampaignResults | None = None
+) -> DemoVariant | None:
+    """The first of `variants` that is written with policies for every agent, or None."""
+    written = demo_variants(experiment, variants, results)
+    return written[0] if written else None
 
 
 def import_variant(
@@ -190,4 +199,12 @@ def _preset_of(experiment: str) -> str:
     return BY_NAME[experiment].preset
 
 
-__all__ = ["Demo", "DemoVariant", "demo_variant", "import_demos", "import_variant", "pick"]
+__all__ = [
+    "Demo",
+    "DemoVariant",
+    "demo_variant",
+    "demo_variants",
+    "import_demos",
+    "import_variant",
+    "pick",
+]
