@@ -444,3 +444,23 @@ def test_a_run_measured_by_an_investigation_stays_its_experiments_by_run_key(tmp
     [sampled] = results.variant_runs("why-fig6-sampled", "T200-sampled")
     assert sampled.evaluation["actions"] == "sampled"
     assert results.variant_runs("why-fig6-ppo2", "T200-ppo2") == []
+
+
+def test_status_counts_the_steps_a_running_campaigns_store_has_reached(tmp_path):
+    from tl_core.campaign.experiments import BY_NAME
+    from tl_core.runs.store import RunStore
+
+    [item, _] = runner.states(tmp_path, [BY_NAME["fig5-photo-finish"]])  # gamma0.99, gamma1
+    store = RunStore(tmp_path / "runs.sqlite")
+    for spec, step in zip(item.specs[:2], (300_000, 120_000), strict=True):
+        store.set_progress(store.create_run(spec, "campaign", spec.config["steps"]), step)
+    store.close()
+    args = ("campaign", "status", "fig5-photo-finish", "--out", str(tmp_path), "--json")
+    status = tl(*args, "--store", str(tmp_path / "runs.sqlite"))
+    assert status.returncode == 0, status.stderr
+    report = json.loads(status.stdout)
+    rows = {v["variant"]: v["stored_steps"] for v in report["variants"]}
+    assert rows == {"fig5-photo-finish/gamma0.99": 420_000, "fig5-photo-finish/gamma1": 0}
+    assert report["steps_left"] == 80_000_000 - 420_000
+    missing = tl(*args, "--store", str(tmp_path / "nowhere.sqlite"))
+    assert missing.returncode == 2 and "no run store at" in missing.stderr

@@ -38,6 +38,11 @@ def add_campaign_parser(commands, parser_class) -> None:
         )
     add_store_options(run)
     add_store_options(pack)
+    status.add_argument(
+        "--store",
+        help="also count the steps the unwritten variants' runs have done in this run store "
+        "(a running `campaign run`'s)",
+    )
     add_executor_options(run)
     status.add_argument("--workers", type=int, help="for the estimate (default: one per core)")
     measure.add_argument(
@@ -128,17 +133,40 @@ def _progress_dir(args, out: Path) -> Path:
     return default_folder(out)
 
 
-def _pack(args, emit, runner, chosen, out: Path, folder: Path) -> int:
-    from tl_core.campaign import progress
+def _open_store(args):
+    """The store `--store` names (it must exist), else the default one."""
     from tl_core.runs.store import RunStore, StoreError
 
     store_path = Path(args.store) if args.store else None
     if store_path is not None and not store_path.is_file():
         raise UsageError(f"no run store at {store_path}")
     try:
-        store = RunStore(store_path)
+        return RunStore(store_path)
     except StoreError as error:
         raise UsageError(str(error)) from None
+
+
+def _stored_steps(args, items) -> dict[str, int]:
+    """The steps each unwritten variant's runs have done in the store `--store` names, by
+    label: what a running `campaign run` has reached. Nothing without `--store`."""
+    if not args.store:
+        return {}
+    store = _open_store(args)
+    try:
+        steps = {}
+        for item in items:
+            if item.state in ("missing", "stale"):
+                runs = [store.latest(spec.key) for spec in item.specs]
+                steps[_name(item)] = sum(int(run["step"]) for run in runs if run is not None)
+        return steps
+    finally:
+        store.close()
+
+
+def _pack(args, emit, runner, chosen, out: Path, folder: Path) -> int:
+    from tl_core.campaign import progress
+
+    store = _open_store(args)
     try:
         packed = progress.pack(store, runner.states(out, chosen), folder)
     finally:
@@ -164,10 +192,11 @@ def _status(args, emit, runner, chosen, out: Path, folder: Path, cores: int) -> 
     workers = _workers(args, cores)
     items = runner.states(out, chosen)
     everything = runner.states(out, EXPERIMENTS)  # the rate measured over all that is written
-    carried = packed(items, folder)
-    estimate = runner.estimate(
-        items, out, workers, everything, {k: p.steps for k, p in carried.items()}
-    )
+    carried = {label: p.steps for label, p in packed(items, folder).items()}
+    stored = _stored_steps(args, items)
+    # the store goes on from the packed runs: whichever is further is what is done
+    done = {label: max(carried.get(label, 0), stored.get(label, 0)) for label in carried | stored}
+    estimate = runner.estimate(items, out, workers, everything, done)
     shared = {_name(s): runner.shares_runs_of(s, everything) for s in items}
     rows = [
         {
@@ -175,7 +204,8 @@ def _status(args, emit, runner, chosen, out: Path, folder: Path, cores: int) -> 
             "figure": s.experiment.figure,
             "state": s.state,
             "steps": 0 if shared[_name(s)] else s.steps,
-            "packed_steps": carried[_name(s)].steps if _name(s) in carried else 0,
+            "packed_steps": carried.get(_name(s), 0),
+            "stored_steps": stored.get(_name(s), 0),
             "runs_of": shared[_name(s)],
         }
         for s in items
@@ -183,6 +213,7 @@ def _status(args, emit, runner, chosen, out: Path, folder: Path, cores: int) -> 
     lines = [
         f"{r['variant']:<40} {r['figure']:<11} {r['state']:<10} {r['steps']:>13,}"
         + (f"  ({r['packed_steps']:,} packed)" if r["packed_steps"] else "")
+        + (f"  ({r['stored_steps']:,} in the store)" if r["stored_steps"] else "")
         + (f"  (measures {r['runs_of']}'s runs)" if r["runs_of"] else "")
         for r in rows
     ]
