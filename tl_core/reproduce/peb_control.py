@@ -11,7 +11,7 @@ import numpy as np
 from plotly.subplots import make_subplots
 
 from tl_core.analysis.survival import DEFAULT_CAP, survival_record
-from tl_core.analysis.verdicts import compare
+from tl_core.analysis.verdicts import Comparison, compare
 from tl_core.reproduce.figure import ClaimResult, Context, FigureResult, by_agent, mean_curve
 from tl_core.reproduce.plotting import NAMES, band
 from tl_core.runs.spec import RunSpec
@@ -123,10 +123,13 @@ def _short_training_claim(
         "sufficient",
         f"per seed, the discounted return of evaluation episodes of up to {cap:,} steps: PEB "
         f"(T={limit}) minus standard (T={long_limit}); holds when over 0 by 2 s.e.",
-        f"discounted return: PEB (T={limit}) {found.mean_a:.1f} ± {found.se_a:.1f}, standard "
-        f"(T={long_limit}) {found.mean_b:.1f} ± {found.se_b:.1f}; median survival: PEB "
-        f"{np.median([r['median_survival'] for r in peb]):,.0f}, standard "
-        f"{np.median([r['median_survival'] for r in reference]):,.0f} of {cap:,} steps",
+        _survival_result(
+            found,
+            (f"PEB (T={limit})", f"standard (T={long_limit})"),
+            [float(r["median_survival"]) for r in peb],
+            [float(r["median_survival"]) for r in reference],
+            cap,
+        ),
         found.verdict,
         [s.seed for s in groups[key] if s.agent == "peb"],
         {
@@ -249,11 +252,9 @@ def _claims(
             "significantly outperform the standard PPO",
             "per seed, the discounted return of evaluation episodes of up to "
             f"{cap:,} steps: PEB minus standard; holds when over 0 by 2 s.e.",
-            f"discounted return: PEB {better.mean_a:.1f} ± {better.se_a:.1f}, standard "
-            f"{better.mean_b:.1f} ± {better.se_b:.1f}; median survival: PEB "
-            f"{np.median(survival['peb']):,.0f}, standard {np.median(survival['standard']):,.0f} "
-            f"of {cap:,} steps; seeds reaching {cap:,}: PEB {_reaching(survival['peb'], cap)}, "
-            f"standard {_reaching(survival['standard'], cap)}",
+            _survival_result(
+                better, ("PEB", "standard"), survival["peb"], survival["standard"], cap
+            ),
             better.verdict,
             seeds,
             per_seed,
@@ -291,6 +292,24 @@ def _claims(
             )
         )
     return claims
+
+
+def _survival_result(
+    found: Comparison,
+    labels: tuple[str, str],
+    survival_a: list[float],
+    survival_b: list[float],
+    cap: int,
+) -> str:
+    """The result of a PEB-against-standard claim: `found` compares the two groups'
+    discounted returns (`compare`), the survivals are each seed's median."""
+    a, b = labels
+    return (
+        f"discounted return: {a} {found.mean_a:.1f} ± {found.se_a:.1f}, {b} {found.mean_b:.1f} "
+        f"± {found.se_b:.1f}; median survival: {a} {np.median(survival_a):,.0f}, {b} "
+        f"{np.median(survival_b):,.0f} of {cap:,} steps; seeds reaching {cap:,}: {a} "
+        f"{_reaching(survival_a, cap)}, {b} {_reaching(survival_b, cap)}"
+    )
 
 
 def _reaching(survival: list[float], cap: int) -> str:
