@@ -19,7 +19,9 @@ from app.views.learning_curves import (
 )
 from tests.dashboard_support import choose_view, open_dashboard, save_page, wait_until_status
 from tl_core.analysis.seeds import aggregate_curves
+from tl_core.campaign.experiments import FIG3_CHEAP, FIG3_COSTLY
 from tl_core.presets import get_preset, resolve
+from tl_core.runs import specs_for
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE
 
 TITLE = "Learning curves (Figs. 3, 6, 7)"
@@ -194,6 +196,7 @@ def bare_view(title: str, seeds: int) -> LearningCurvesView:
     view.gamma_slider = SimpleNamespace(value=1.0, label="γ")
     view.time_limit_slider = None
     view.seeds_slider = SimpleNamespace(value=seeds, label="Seeds")
+    view.demos, view.demo_note = [], None  # View.__init__'s: no campaign agents to play
     return view
 
 
@@ -223,6 +226,72 @@ def test_fig3_and_fig6_compare_their_own_agents_on_their_own_preset():
     assert cube["PEB"][0].config["peb"] and cube["PEB"][0].kind == "ppo"
 
 
+def test_each_campaign_experiment_asks_for_exactly_its_campaign_variants_runs():
+    """At a campaign variant's γ and its seed count, the view's runs are the variant's own
+    (their keys equal), so its committed runs are shown and Train has nothing left to do."""
+    from tl_core.campaign.experiments import BY_NAME
+    from tl_core.campaign.runner import variant_specs
+
+    linked = [e for e in EXPERIMENTS if e.campaign is not None]
+    assert {e.campaign[0] for e in linked} >= {
+        "fig5-photo-finish", "fig6-hopper", "fig6-walker", "fig6-cube-pusher", "fig7-replay",
+        *(f"fig3-{task}" for task in FIG3_CHEAP + FIG3_COSTLY),
+    }  # fmt: skip
+    for experiment in linked:
+        campaign = BY_NAME[experiment.campaign[0]]
+        for name in experiment.campaign[1]:
+            variant = next(v for v in campaign.variants if v.name == name)
+            gamma, _ = resolve(get_preset(campaign.preset), list(variant.overrides))
+            view = bare_view(experiment.title, seeds=len(campaign.seeds))
+            view.gamma_slider.value = gamma.gamma
+            asked = {spec.key for specs in view.specs().values() for spec in specs}
+            runs = {spec.key for spec in variant_specs(campaign, variant)}
+            if experiment.sweep_label:  # Fig. 7: one variant per buffer size, TA besides
+                buffer = dict(o.split("=") for o in variant.overrides)["replay_capacity"]
+                asked = {
+                    spec.key
+                    for label, specs in view.specs().items()
+                    if label.endswith(f"buffer {buffer}") and not label.startswith("TA")
+                    for spec in specs
+                }
+            assert asked == runs, (experiment.title, name)
+
+
+def test_a_curves_only_campaign_run_is_shown_by_the_curves_and_never_stands_in_for_a_policy(
+    tmp_path,
+):
+    """Fig. 7's committed runs ship no tables: imported, each is a finished run with its
+    curve, which the learning curves show; a view that plays policies skips it when it
+    looks for the nearest stored run."""
+    from app.views.base import View
+    from tl_core.campaign.demos import CURVES_ONLY, import_variant
+    from tl_core.campaign.results import committed
+    from tl_core.runs.store import RunStore
+
+    store = RunStore(tmp_path / "runs.sqlite")
+    results = committed()
+    keys = import_variant(store, "fig7-replay", "buffer100", results)
+    assert len(keys) == 60  # standard and PEB, 30 seeds each
+    assert import_variant(store, "fig7-replay", "buffer100", results) == []  # once
+    for key in keys:
+        row = store.find_reusable(key)
+        assert row["status"] == "done" and row["metrics"][CURVES_ONLY]
+        written = results.get(key)
+        stored = store.curve(row["id"])
+        assert [p["step"] for p in stored] == [p["step"] for p in written.curve]
+        assert [p["return"] for p in stored] == [p["return"] for p in written.curve]
+        assert store.latest_snapshot(row["id"]) is None  # no table, no policy
+
+    rows = store.list(status="done")
+    preset = get_preset("difficult-gridworld-replay")
+    config, _ = resolve(preset, ["replay_capacity=50"])  # nothing stored at 50
+    asked = {"Standard": specs_for(preset.name, preset.kind, config, STANDARD, [0, 1, 2])}
+    missing = dict(asked)
+    scene, curves = View.__new__(View), LearningCurvesView.__new__(LearningCurvesView)
+    assert scene._stand_ins(rows, asked, missing) == {}
+    assert list(curves._stand_ins(rows, asked, missing)) == ["Standard"]
+
+
 def test_each_experiment_names_its_y_axis_from_its_resolved_config():
     titles = {
         experiment.title: experiment.y_title(resolve(get_preset(experiment.preset), [])[0])
@@ -230,9 +299,9 @@ def test_each_experiment_names_its_y_axis_from_its_resolved_config():
     }
     assert titles["Two-Goal Gridworld"] == "return of the greedy policy (exact, T=3)"
     assert titles["Fig. 3: Reacher TA vs PPO"] == "return (deterministic policy, T=50)"
-    assert titles["Fig. 6: Hopper PEB"] == "discounted return (γ=0.99, ≤3000 steps)"
+    assert titles["Fig. 6: Hopper PEB, T=200"] == "discounted return (γ=0.99, ≤3000 steps)"
     assert titles["Fig. 6: Cube pusher PEB"] == "targets per 1000 steps"
-    assert len(EXPERIMENTS) == 16 and len({e.preset for e in EXPERIMENTS}) == 16
+    assert len(EXPERIMENTS) == 18 and len({e.preset for e in EXPERIMENTS}) == 17
 
 
 # -- in a real browser ----------------------------------------------------------------------------
@@ -272,4 +341,21 @@ def test_fig7_shows_a_panel_per_agent_and_a_curve_per_buffer_size(server, browse
     assert plot.get_by_text("with PEB", exact=True).count() == 1
     assert plot.get_by_text("TA: the remaining time in the table").count() == 1
     assert page.get_by_text("larger buffers learn slower").count() == 1
+    page.close()
+
+
+def test_the_photo_finish_runs_play_all_ten_seeds_from_the_campaign_without_training(
+    server, browser
+):
+    """Choosing Fig. 5's Hopper shows the campaign's committed runs, ten seeds per agent, at
+    once: nothing trains (γ=1's runs are the other variant's: see the keys' test above)."""
+    page = open_view(browser, server)
+    page.get_by_role("combobox", name="Experiment").click()
+    page.get_by_role("option", name="Fig. 5: Hopper T=300 TA vs PPO", exact=True).click()
+    wait_until_status(page, "20 runs: 20 done (20 from the store)", timeout=60)
+    page.get_by_text("are shown at their settings without training").wait_for(timeout=10_000)
+    page.wait_for_timeout(1500)
+    save_page(page, "learning-curves-photo-finish")
+    assert sorted(legend_texts(page)) == ["Standard", "TA"]
+    assert page.get_by_text("mean ± standard error over 10 seeds").count() == 1
     page.close()

@@ -24,7 +24,7 @@ from app.plot_window import PlotWindow
 from app.stand_ins import StandIn, nearest_stored
 from app.throttle import Throttle
 from app.ticker import Ticker
-from tl_core.campaign.demos import DemoVariant, demo_variants
+from tl_core.campaign.demos import CURVES_ONLY, DemoVariant, demo_variants
 from tl_core.presets import PresetError, get_preset, resolve
 from tl_core.runs import specs_for
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
@@ -56,6 +56,9 @@ class View:
     campaign: ClassVar[tuple[str, tuple[str, ...]] | None] = None
     demo: DemoVariant | None = None  # the committed campaign variant it plays, if any
     demo_note: Any = None  # the panel's line on which seeds it plays
+    # whether it draws the runs' policies (scenes): a run stored without one (a campaign
+    # curve) is then never shown in place of a missing one
+    draws_policies: ClassVar[bool] = True
     stand_ins: dict[str, StandIn]  # variant label -> the nearest stored runs shown instead
     plot_window: PlotWindow | None = None  # the view's plot, floating over the canvas
 
@@ -290,6 +293,8 @@ class View:
 
     def _stand_ins(self, rows, specs, missing) -> dict[str, StandIn]:
         """For each variant with nothing stored, the nearest stored runs, if any."""
+        if self.draws_policies:
+            rows = [row for row in rows if not (row.get("metrics") or {}).get(CURVES_ONLY)]
         found = {}
         for label, group in specs.items():
             if group and len(missing[label]) == len(group):

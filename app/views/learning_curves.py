@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -26,11 +27,15 @@ from app.throttle import Throttle
 from app.views import view_title
 from app.views.base import View
 from tl_core.analysis.seeds import SeedAggregate, aggregate_curves
+from tl_core.campaign.demos import import_variant
+from tl_core.campaign.experiments import BY_NAME, FIG3_CHEAP, FIG3_COSTLY
+from tl_core.campaign.results import committed
 from tl_core.presets import get_preset, resolve
 from tl_core.runs import specs_for
 from tl_core.time_limits import PEB, STANDARD, TIME_AWARE, Switches
 
 FIGURE_HZ = 2.0  # each assignment resends the whole figure to the browser
+IMPORTING = threading.Lock()  # the campaign's runs go into the store one page at a time
 SEED_WORD = {True: "seed", False: "seeds"}
 
 
@@ -46,6 +51,19 @@ class CurveExperiment:
     y_title: Callable[[Any], str]  # from the resolved config
     note: str
     sweep_label: str = ""  # set: one curve per value of the preset's sweep, a panel per agent
+    # the campaign experiment and variants whose runs these are: the settings the variants
+    # share are the experiment's own (the γ slider picks among them), and their committed
+    # runs are shown without training
+    campaign: tuple[str, tuple[str, ...]] | None = None
+
+    def settings(self) -> list[str]:
+        """The overrides every campaign variant has (γ aside: the slider sets it)."""
+        if self.campaign is None:
+            return []
+        experiment, names = self.campaign
+        variants = [v for v in BY_NAME[experiment].variants if v.name in names]
+        shared = set.intersection(*(set(v.overrides) for v in variants))
+        return [o for o in variants[0].overrides if o in shared and not o.startswith("gamma=")]
 
 
 def _exact_greedy(config) -> str:
@@ -69,11 +87,17 @@ FIG3_NOTE = (
     "up at first, then plateaus once its episodes start hitting the time limit it cannot "
     "see; set γ=1 for Fig. 3b, where it often diverges. (1M steps per seed: hours on a CPU.)"
 )
+FIG5_NOTE = (
+    "**What to look at:** the photo finish's Hopper (T=300, 2M steps), TA-PPO (blue) against "
+    "standard PPO (orange). Set γ=1: standard PPO, blind to the limit, learns far less "
+    "without discounting, TA-PPO about as much."
+)
 FIG6_NOTE = (
     "**What to look at:** trained on {T}-step partial episodes, evaluated by the discounted "
     "return over long episodes. PEB (green) bootstraps at the timeouts and keeps improving; "
     "the standard agent treats each timeout as a fall and stays below."
 )
+FIG3_TASKS = {*FIG3_CHEAP, *FIG3_COSTLY}  # the Fig. 3 tasks the campaign trains
 EXPERIMENTS = (
     CurveExperiment(
         "Two-Goal Gridworld",
@@ -108,6 +132,16 @@ EXPERIMENTS = (
         "transition, so no target is stale, but its table has 201 rows of the grid to fill: "
         "within this budget it rarely reaches the goal.",
         sweep_label="buffer",
+        campaign=("fig7-replay", ("buffer100", "buffer1000", "buffer10000", "buffer100000")),
+    ),
+    CurveExperiment(
+        "Fig. 5: Hopper T=300 TA vs PPO",
+        "hopper-photo-finish",
+        (TIME_AWARE, STANDARD),
+        "return",
+        _evaluation_return,
+        FIG5_NOTE,
+        campaign=("fig5-photo-finish", ("gamma0.99", "gamma1")),
     ),
     *(
         CurveExperiment(
@@ -117,6 +151,7 @@ EXPERIMENTS = (
             "return",
             _evaluation_return,
             FIG3_NOTE,
+            campaign=(f"fig3-{preset}", ("gamma0.99", "gamma1")) if preset in FIG3_TASKS else None,
         )
         for name, preset in (
             ("Hopper", "hopper"),
@@ -131,13 +166,17 @@ EXPERIMENTS = (
             ("Swimmer", "swimmer"),
         )
     ),
-    CurveExperiment(
-        "Fig. 6: Hopper PEB",
-        "hopper-peb",
-        (PEB, STANDARD),
-        "discounted_return",
-        _discounted_return,
-        FIG6_NOTE.format(T=200),
+    *(
+        CurveExperiment(
+            f"Fig. 6: Hopper PEB, T={limit}",
+            "hopper-peb",
+            (PEB, STANDARD),
+            "discounted_return",
+            _discounted_return,
+            FIG6_NOTE.format(T=limit),
+            campaign=("fig6-hopper", (f"T{limit}",)),
+        )
+        for limit in (200, 300)
     ),
     CurveExperiment(
         "Fig. 6: Walker PEB",
@@ -146,6 +185,7 @@ EXPERIMENTS = (
         "discounted_return",
         _discounted_return,
         FIG6_NOTE.format(T=300),
+        campaign=("fig6-walker", ("T300",)),
     ),
     CurveExperiment(
         "Fig. 6: Cube pusher PEB",
@@ -156,6 +196,7 @@ EXPERIMENTS = (
         "**What to look at:** targets reached per 1000 steps, trained on 50-step episodes. "
         "With PEB the agent learns to push the cube from target to target; the standard "
         "agent, for which every timeout ends the world, reaches far fewer.",
+        campaign=("fig6-cube-pusher", ("T50",)),
     ),
 )
 EXPERIMENTS_BY_TITLE = {experiment.title: experiment for experiment in EXPERIMENTS}
@@ -332,6 +373,7 @@ class LearningCurvesView(View):
     preset = EXPERIMENTS_BY_TITLE[DEFAULT_EXPERIMENT].preset
     compare_variants = EXPERIMENTS_BY_TITLE[DEFAULT_EXPERIMENT].variants
     summary = "Each agent's learning curve: the mean over seeds (line) ± one standard error (band)."
+    draws_policies = False  # curves only: a campaign run stored without its policy will do
 
     def build(self) -> None:
         gui = self.gui
@@ -347,23 +389,74 @@ class LearningCurvesView(View):
         self.plot_window = PlotWindow(gui, "Learning curves", large=True, order=first - 0.2)
         with self.plot_window.tab:
             self.plot = gui.add_plotly(self.figure())
-        self.note = gui.add_markdown(self.experiment.note, order=first - 0.1)
+        self.note = gui.add_markdown(self._note(), order=first - 0.1)
         self.figure_updates = FigureThrottle(self._publish)
         self._layout_for_experiment()
 
     def choose(self, title: str) -> None:
-        """Switch to another experiment and show (or start) its runs."""
+        """Switch to another experiment and show (or start) its runs: the campaign's
+        committed ones at once, all its seeds where training them would take hours."""
         with self.lock:
             self.experiment = EXPERIMENTS_BY_TITLE[title]
             self.preset = self.experiment.preset  # the base class reads it for specs and kind
             self.compare_variants = self.experiment.variants
-            self.config, _ = resolve(get_preset(self.preset), [])
+            self.config, _ = resolve(get_preset(self.preset), self._campaign_overrides())
             self._layout_for_experiment()
             if self.gamma_slider is not None:
                 self.gamma_slider.value = float(self.config.gamma)
+            seeds = self._committed_seeds()
+            if seeds and get_preset(self.preset).kind == "ppo":
+                self.seeds_slider.value = min(seeds, self.max_seeds)
             with contextlib.suppress(AttributeError):
                 self._settle.cancel()  # a control set above asked for runs: request them now
+        self._import_campaign_runs()
         self.request_runs()
+
+    def _campaign_overrides(self) -> list[str]:
+        experiment = getattr(self, "experiment", EXPERIMENTS_BY_TITLE[DEFAULT_EXPERIMENT])
+        return experiment.settings()
+
+    def _committed(self) -> list[tuple[str, str]]:
+        """The experiment's campaign variants that are committed."""
+        if self.experiment.campaign is None:
+            return []
+        experiment, variants = self.experiment.campaign
+        written = committed().variants
+        return [(experiment, v) for v in variants if (experiment, v) in written]
+
+    def _committed_seeds(self) -> int:
+        written = committed().variants
+        return max(
+            (len({run["seed"] for run in written[key]["runs"]}) for key in self._committed()),
+            default=0,
+        )
+
+    def _import_campaign_runs(self) -> None:
+        """The committed variants' runs into the store (once: later calls find them there;
+        one page at a time, so two pages choosing together do not import a run twice)."""
+        results = committed()
+        with IMPORTING:
+            for experiment, variant in self._committed():
+                import_variant(self.session.manager.store, experiment, variant, results)
+
+    def _note(self) -> str:
+        """The experiment's note, and what of it the campaign has committed."""
+        note = self.experiment.note
+        if self.experiment.campaign is None:
+            return note
+        experiment = self.experiment.campaign[0]
+        done = self._committed()
+        if not done:
+            return note + (
+                f"\n\n*The campaign's {experiment} runs are not committed yet:* press Train "
+                "to train them here."
+            )
+        names = ", ".join(variant for _, variant in done)
+        return note + (
+            f"\n\n*The campaign's committed runs* ({experiment}: {names}; "
+            f"{self._committed_seeds()} seeds per agent) are shown at their settings without "
+            "training."
+        )
 
     def _layout_for_experiment(self) -> None:
         sweep = bool(self.experiment.sweep_label)
@@ -374,7 +467,7 @@ class LearningCurvesView(View):
         self.compare_box.hint = "Side by side: " + " | ".join(
             v.label for v in self.compare_variants
         )
-        self.note.content = self.experiment.note
+        self.note.content = self._note()
         self.plot_window.hold(self.plot, self._aspects())
 
     def _aspects(self) -> tuple[float, float]:

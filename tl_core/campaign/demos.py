@@ -5,7 +5,9 @@ claim is judged by (`RANKED_BY`; the final evaluation return where no evaluation
 and play the seed nearest the seeds' median (the lower seed on a tie). A demo is then a
 typical run, neither the best nor the worst, and says where it stands among the others.
 `import_demos` makes each picked policy a finished run of a store under its campaign key,
-so a view asking for that run plays it at once.
+so a view asking for that run plays it at once. A variant written without policies (Fig. 3's
+curves) is imported as curves alone, its metrics marked `CURVES_ONLY`: a view that draws
+learning curves shows it, one that plays policies must not take it for a stand-in.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ RANKED_BY: dict[str, tuple[str, Measure]] = {
     "targets": ("targets reached", lambda run: run.evaluation["mean_targets"]),
 }
 FINAL_RETURN: tuple[str, Measure] = ("final evaluation return", lambda run: run.metrics["return"])
+CURVES_ONLY = "curves_only"  # in a stored run's metrics: it has its curve, no policy
 
 
 @dataclass(frozen=True)
@@ -145,12 +148,15 @@ def import_variant(
     results: CampaignResults,
     should_stop: Callable[[], bool] = lambda: False,
 ) -> list[str]:
-    """Every shipped policy of a variant as a finished run of `store` (see `import_demos`);
-    it stops before the next run once `should_stop()` (a server shutting down)."""
+    """Every run of a variant as a finished run of `store` (see `import_demos`): with its
+    policy where it ships one, else its curve alone where it ships no table either (a tabular
+    run's view would want its Q table). It stops before the next run once `should_stop()` (a
+    server shutting down)."""
     runs = [
         run
         for run in results.runs.values()
-        if (run.experiment, run.variant) == (experiment, variant) and "policy" in run.entry
+        if (run.experiment, run.variant) == (experiment, variant)
+        and ("policy" in run.entry or "table" not in run.entry)
     ]
     imported = []
     for run in runs:
@@ -169,7 +175,7 @@ def import_demos(store, demos: Sequence[Demo], results: CampaignResults) -> list
 
 
 def _import_run(store, run: CampaignRun) -> str | None:
-    """One campaign run as a finished run of `store`, unless it has it or the policy was made
+    """One campaign run as a finished run of `store`, unless it has it or the run was made
     by other code (its key is then not the one views ask for)."""
     from tl_core.checkpoints import load_checkpoint
     from tl_core.runs.spec import RunSpec
@@ -177,6 +183,8 @@ def _import_run(store, run: CampaignRun) -> str | None:
     key = str(run.entry["run_key"])
     if store.find_reusable(key) is not None:
         return None
+    if "policy" not in run.entry:
+        return _import_curve(store, run)
     path = run.folder / run.entry["policy"]
     checkpoint = load_checkpoint(path)
     spec = RunSpec(_preset_of(run.experiment), "ppo", run.agent, run.seed, checkpoint["config"])
@@ -193,6 +201,26 @@ def _import_run(store, run: CampaignRun) -> str | None:
     return key
 
 
+def _import_curve(store, run: CampaignRun) -> str | None:
+    """A run written without its policy: its curve and metrics, under today's spec of that
+    key (none when today's code gives the variant other keys)."""
+    from tl_core.campaign.experiments import BY_NAME
+    from tl_core.campaign.runner import variant_specs
+
+    experiment = BY_NAME[run.experiment]
+    variant = next(v for v in experiment.variants if v.name == run.variant)
+    key = str(run.entry["run_key"])
+    spec = next((s for s in variant_specs(experiment, variant) if s.key == key), None)
+    if spec is None:
+        return None
+    with store.atomically():
+        run_id = store.create_run(spec, "campaign", spec.config.get("steps"))
+        for point in run.curve:
+            store.add_curve_point(run_id, point["step"], point)
+        store.finish(run_id, "done", metrics={**run.metrics, CURVES_ONLY: True})
+    return key
+
+
 def _preset_of(experiment: str) -> str:
     from tl_core.campaign.experiments import BY_NAME
 
@@ -200,6 +228,7 @@ def _preset_of(experiment: str) -> str:
 
 
 __all__ = [
+    "CURVES_ONLY",
     "Demo",
     "DemoVariant",
     "demo_variant",
