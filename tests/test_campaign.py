@@ -72,6 +72,35 @@ def test_a_finished_variant_is_written_once_with_each_seeds_numbers(tmp_path):
     assert runner.states(out, [TINY])[0].state == "stale"
 
 
+def test_a_variant_that_ends_first_is_written_first_whatever_the_order(tmp_path):
+    """Queued behind a long variant, a short one is written as soon as its runs end, not
+    when the long one's do: its results are in static/, ready to commit, while the long one
+    trains on."""
+
+    def one_run(name: str, steps: int) -> Experiment:
+        variant = Variant(
+            "only",
+            (f"steps={steps}", "eval_every=512", "rollout_steps=512", "curve_eval_episodes=1",
+             "eval_episodes=1"),
+        )  # fmt: skip
+        return Experiment(name, "Fig. 4", "inverted-pendulum-values", ("standard",), (variant,),
+                          "a test's budget", seeds=(0,))  # fmt: skip
+
+    long, short = one_run("tiny-long", 6144), one_run("tiny-short", 1024)
+    out, written_when = tmp_path / "campaign", {}
+
+    def say(line: str) -> None:
+        if "written to" in line:
+            written_when[line.split("/")[0]] = {
+                name: (out / name / "only.json").exists() for name in ("tiny-long", "tiny-short")
+            }
+
+    with RunManager(tmp_path / "runs.sqlite", workers=2) as manager:
+        paths = runner.run(manager, [long, short], out, say)
+    assert paths == [out / "tiny-short" / "only.json", out / "tiny-long" / "only.json"]
+    assert written_when["tiny-short"] == {"tiny-long": False, "tiny-short": True}
+
+
 def test_the_campaign_is_the_papers_programme():
     names = [e.name for e in EXPERIMENTS]
     # the headline demos first, with the two cheap figures (minutes) between them

@@ -21,6 +21,7 @@ from typing import Any
 
 from tl_core.campaign.experiments import Experiment, Variant
 from tl_core.runs.spec import RunSpec, specs_for
+from tl_core.runs.store import FINAL_STATUSES
 from tl_core.time_limits import Switches
 
 CURVE_KEYS = ("step", "return", "discounted_return", "length", "training_return")
@@ -29,6 +30,7 @@ CURVE_KEYS = ("step", "return", "discounted_return", "length", "training_return"
 DEFAULT_WORKER_RATE = 7000.0
 # Ant and Humanoid cost this many Hopper steps a step
 STEP_COST = {"ant": 3.0, "humanoid": 4.0}
+WRITE_POLL_SECONDS = 5.0  # how often the campaign looks for a variant whose runs all ended
 
 Say = Callable[[str], None]
 
@@ -97,7 +99,8 @@ def states(out: Path, experiments: Sequence[Experiment]) -> list[VariantState]:
 
 def run(manager, experiments: Sequence[Experiment], out: Path, say: Say = print) -> list[Path]:
     """Train every variant that is not done (all at once: the manager queues them as seed
-    groups, in this order) and write each as soon as all its runs are done."""
+    groups, in this order) and write each as soon as all its runs are done, whichever ends
+    first."""
     found = states(out, experiments)
     todo = [s for s in found if s.state in ("missing", "stale")]
     for done in (s for s in found if s.state == "done"):
@@ -108,22 +111,44 @@ def run(manager, experiments: Sequence[Experiment], out: Path, say: Say = print)
         say(f"{_label(item)}: measuring ({item.experiment.measure})")
         written.append(measure_variant(item, out))
         say(f"{_label(item)}: measured, written to {written[-1]}")
-    for item, run_ids in zip(todo, started, strict=True):
-        label = _label(item)
-        say(f"{label}: {len(run_ids)} runs, {item.steps:,} steps")
-        statuses = manager.wait(run_ids)
-        failed = [r for r in run_ids if statuses[r] != "done"]
-        if failed:
-            errors = sorted({str(manager.get(r)["error"]) for r in failed})
-            say(f"{label}: {len(failed)} runs did not finish ({'; '.join(errors)}); not written")
+    pending = list(zip(todo, started, strict=True))
+    for item, run_ids in pending:
+        say(f"{_label(item)}: {len(run_ids)} runs, {item.steps:,} steps")
+    while pending:
+        # whichever variant ends first is written first: one waiting for a long one ahead of
+        # it in the queue would keep its results out of static/ (to commit) for hours
+        ended = [(i, ids) for i, ids in pending if _ended(manager.wait(ids, timeout=0))]
+        if not ended:
+            manager.wait([r for _, ids in pending for r in ids], timeout=WRITE_POLL_SECONDS)
             continue
-        path = export(manager, item, run_ids, out)
-        if item.experiment.measure:
-            say(f"{label}: measuring ({item.experiment.measure})")
-            measure_variant(item, out)
-        say(f"{label}: written to {path}")
-        written.append(path)
+        for item, run_ids in ended:
+            pending.remove((item, run_ids))
+            path = _write(manager, item, run_ids, out, say)
+            if path is not None:
+                written.append(path)
     return written
+
+
+def _ended(statuses: dict[str, str]) -> bool:
+    return all(status in FINAL_STATUSES for status in statuses.values())
+
+
+def _write(manager, item: VariantState, run_ids: list[str], out: Path, say: Say) -> Path | None:
+    """Write a variant whose runs have all ended (and measure it): its path, or None when a
+    run did not finish."""
+    label = _label(item)
+    statuses = manager.wait(run_ids, timeout=0)
+    failed = [r for r in run_ids if statuses[r] != "done"]
+    if failed:
+        errors = sorted({str(manager.get(r)["error"]) for r in failed})
+        say(f"{label}: {len(failed)} runs did not finish ({'; '.join(errors)}); not written")
+        return None
+    path = export(manager, item, run_ids, out)
+    if item.experiment.measure:
+        say(f"{label}: measuring ({item.experiment.measure})")
+        measure_variant(item, out)
+    say(f"{label}: written to {path}")
+    return path
 
 
 def start(manager, item: VariantState, say: Say = print) -> list[str]:
