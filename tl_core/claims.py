@@ -520,6 +520,32 @@ def photo_finish_ta_seeds_gamma099() -> float:
 
 
 @claim(
+    "why-fig5-ppo2 (Fig. 5 at γ=0.99 with ppo2's learning-rate annealing, value-loss clipping "
+    "and reward scaling): time-aware seeds that do a photo finish",
+    fmt="{:.0f}",
+)
+def photo_finish_ppo2_ta_seeds_gamma099() -> float:
+    records = _campaign_records("why-fig5-ppo2", "gamma0.99-ppo2", "ta")
+    return float(sum(bool(r["photo_finish"]) for r in records))
+
+
+@claim("why-fig5-ppo2: the seeds it trains (the first of the paper's)", fmt="{:.0f}")
+def photo_finish_ppo2_seed_count() -> float:
+    return float(len(_campaign_records("why-fig5-ppo2", "gamma0.99-ppo2", "ta")))
+
+
+@claim(
+    "Fig. 5 campaign, γ=0.99: of why-fig5-ppo2's seeds, the time-aware ones that do a photo "
+    "finish with the default PPO",
+    fmt="{:.0f}",
+)
+def photo_finish_ta_seeds_gamma099_ppo2_seeds() -> float:
+    seeds = {run.seed for run in _campaign_runs("why-fig5-ppo2", "gamma0.99-ppo2", "ta")}
+    runs = _photo_finish_runs("gamma0.99", "ta")
+    return float(sum(bool(run.evaluation["photo_finish"]) for run in runs if run.seed in seeds))
+
+
+@claim(
     "Fig. 5 campaign, γ=1: the median end step of the time-aware demo seed (the view's)",
     fmt="{:.0f}",
 )
