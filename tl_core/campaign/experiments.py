@@ -217,6 +217,12 @@ INVESTIGATIONS: tuple[Experiment, ...] = (
         *PPO2,
     ),
     _why_fig5(
+        "reward-scaling",
+        "with ppo2's reward scaling alone (each reward divided by the running spread of the "
+        "discounted return), no learning-rate annealing or value-loss clipping",
+        "normalize_rewards=true",
+    ),
+    _why_fig5(
         "v1-alive-bonus",
         "with Gym v1's reward: the alive bonus paid on the falling step too",
         "termination_bonus=1",
