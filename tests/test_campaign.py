@@ -17,6 +17,7 @@ from tl_core.campaign.experiments import EXPERIMENTS, Experiment, Variant
 from tl_core.checkpoints import load_checkpoint
 from tl_core.presets import PAPER_SEEDS
 from tl_core.runs import RunManager
+from tl_core.runs.store import FINAL_STATUSES
 
 TINY = Experiment(
     "tiny-pendulum",
@@ -75,7 +76,8 @@ def test_a_finished_variant_is_written_once_with_each_seeds_numbers(tmp_path):
 def test_a_variant_that_ends_first_is_written_first_whatever_the_order(tmp_path):
     """Queued behind a long variant, a short one is written as soon as its runs end, not
     when the long one's do: its results are in static/, ready to commit, while the long one
-    trains on."""
+    trains on. (The long one is cancelled once the short one is written, so the order does
+    not hang on how fast the machine is; a runner that waited on it would write it first.)"""
 
     def one_run(name: str, steps: int) -> Experiment:
         variant = Variant(
@@ -86,19 +88,28 @@ def test_a_variant_that_ends_first_is_written_first_whatever_the_order(tmp_path)
         return Experiment(name, "Fig. 4", "inverted-pendulum-values", ("standard",), (variant,),
                           "a test's budget", seeds=(0,))  # fmt: skip
 
-    long, short = one_run("tiny-long", 6144), one_run("tiny-short", 1024)
-    out, written_when = tmp_path / "campaign", {}
-
-    def say(line: str) -> None:
-        if "written to" in line:
-            written_when[line.split("/")[0]] = {
-                name: (out / name / "only.json").exists() for name in ("tiny-long", "tiny-short")
-            }
+    long, short = one_run("tiny-long", 100_000), one_run("tiny-short", 1024)
+    out, said, written_when = tmp_path / "campaign", [], {}
 
     with RunManager(tmp_path / "runs.sqlite", workers=2) as manager:
+
+        def say(line: str) -> None:
+            said.append(line)
+            if "written to" in line:
+                written_when[line.split("/")[0]] = {
+                    name: (out / name / "only.json").exists()
+                    for name in ("tiny-long", "tiny-short")
+                }
+                for run in manager.runs():
+                    if run["status"] not in FINAL_STATUSES:
+                        manager.cancel(run["id"])
+
         paths = runner.run(manager, [long, short], out, say)
-    assert paths == [out / "tiny-short" / "only.json", out / "tiny-long" / "only.json"]
-    assert written_when["tiny-short"] == {"tiny-long": False, "tiny-short": True}
+        statuses = sorted(run["status"] for run in manager.runs())
+    assert paths == [out / "tiny-short" / "only.json"]
+    assert written_when == {"tiny-short": {"tiny-long": False, "tiny-short": True}}
+    assert statuses == ["cancelled", "done"]
+    assert any(line.startswith("tiny-long/only: 1 runs did not finish") for line in said)
 
 
 def test_the_campaign_is_the_papers_programme():
