@@ -495,8 +495,13 @@ def _photo_finish_records(variant: str, agent: str) -> list[dict]:
     return _campaign_records("fig5-photo-finish", variant, agent)
 
 
+def _finishes_in(records) -> float:
+    """How many of these seeds' records (`tl_core.analysis.photo_finish`) are photo finishes."""
+    return float(sum(bool(r["photo_finish"]) for r in records))
+
+
 def _photo_finishes(variant: str, agent: str) -> float:
-    return float(sum(bool(r["photo_finish"]) for r in _photo_finish_records(variant, agent)))
+    return _finishes_in(_photo_finish_records(variant, agent))
 
 
 @claim("Fig. 5 campaign: seeds per agent and discount", fmt="{:.0f}")
@@ -525,8 +530,7 @@ def photo_finish_ta_seeds_gamma099() -> float:
     fmt="{:.0f}",
 )
 def photo_finish_ppo2_ta_seeds_gamma099() -> float:
-    records = _campaign_records("why-fig5-ppo2", "gamma0.99-ppo2", "ta")
-    return float(sum(bool(r["photo_finish"]) for r in records))
+    return _finishes_in(_campaign_records("why-fig5-ppo2", "gamma0.99-ppo2", "ta"))
 
 
 @claim("why-fig5-ppo2: the seeds it trains (the first of the paper's)", fmt="{:.0f}")
@@ -542,7 +546,7 @@ def photo_finish_ppo2_seed_count() -> float:
 def photo_finish_ta_seeds_gamma099_ppo2_seeds() -> float:
     seeds = {run.seed for run in _campaign_runs("why-fig5-ppo2", "gamma0.99-ppo2", "ta")}
     runs = _photo_finish_runs("gamma0.99", "ta")
-    return float(sum(bool(run.evaluation["photo_finish"]) for run in runs if run.seed in seeds))
+    return _finishes_in(run.evaluation for run in runs if run.seed in seeds)
 
 
 @claim(
