@@ -82,15 +82,15 @@ def cmd_serve(args: argparse.Namespace, emit) -> int:
         )
     except OSError as error:
         raise UsageError(f"cannot listen on {args.host}:{args.port}: {error}") from None
-    print(f"Time limits in RL: open {dashboard.url}", flush=True)
-    if classroom is not None:
-        host = dashboard.host
-        if host in ("0.0.0.0", "::", ""):
-            host = socket.gethostname()
-        print(f"Students: http://{host}:{dashboard.port}", flush=True)
-        link = classroom.teacher_link(host, dashboard.port)
-        print(f"Teacher (keep this link to yourself): {link}", flush=True)
-    try:
+    try:  # from here on, Ctrl-C is how the server is meant to stop
+        print(f"Time limits in RL: open {dashboard.url}", flush=True)
+        if classroom is not None:
+            host = dashboard.host
+            if host in ("0.0.0.0", "::", ""):
+                host = socket.gethostname()
+            print(f"Students: http://{host}:{dashboard.port}", flush=True)
+            link = classroom.teacher_link(host, dashboard.port)
+            print(f"Teacher (keep this link to yourself): {link}", flush=True)
         dashboard.wait()
     except KeyboardInterrupt:
         print("stopping", file=sys.stderr)

@@ -120,7 +120,11 @@ class Dashboard:
             session.close()
 
     def wait(self) -> None:
-        self._stopped.wait()
+        # In short waits, not one long one: Linux may hand Ctrl-C's SIGINT to any of the
+        # server's threads, and then a main thread blocked in one untimed wait never wakes to
+        # raise KeyboardInterrupt (seen: `tl serve` still up 30 s after Ctrl-C).
+        while not self._stopped.wait(timeout=0.2):
+            pass
 
     def stop(self) -> None:
         self._stopping.set()

@@ -4,6 +4,7 @@ writes, a damaged checkpoint, and a store whose disk fills up or turns read-only
 from __future__ import annotations
 
 import asyncio
+import ctypes
 import json
 import os
 import shutil
@@ -154,6 +155,35 @@ def test_killing_the_server_while_it_writes_keeps_the_store_whole(tmp_path):
         assert wait_for(
             lambda: all(run["status"] in FINAL for run in manager.runs()), timeout=30
         ), [(r["status"], r["owner"]) for r in manager.runs() if r["status"] not in FINAL]
+
+
+def test_ctrl_c_stops_the_server_whichever_thread_the_kernel_hands_it_to(tmp_path):
+    """Linux gives a process's SIGINT to any thread that does not block it; handed to one of
+    the server's threads, it must still stop the server (it once left `tl serve` up)."""
+    serve = ServeProcess(tmp_path / "runs.sqlite", workers=1)
+    try:
+        pid = serve.process.pid
+        others = [int(tid) for tid in os.listdir(f"/proc/{pid}/task") if int(tid) != pid]
+        takers = [tid for tid in others if not blocks_sigint(pid, tid)]
+        assert takers, f"every thread but the main one blocks SIGINT: {others}"
+        libc = ctypes.CDLL(None, use_errno=True)
+        assert libc.tgkill(pid, takers[0], signal.SIGINT) == 0, os.strerror(ctypes.get_errno())
+        try:
+            output, _ = serve.process.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            pytest.fail("tl serve still up 30 s after Ctrl-C reached one of its threads")
+        assert serve.process.returncode == 0, output
+        assert "stopping" in output
+    finally:
+        serve.stop()
+
+
+def blocks_sigint(pid: int, tid: int) -> bool:
+    status = Path(f"/proc/{pid}/task/{tid}/status").read_text()
+    blocked = int(
+        next(line for line in status.splitlines() if line.startswith("SigBlk:")).split()[1], 16
+    )
+    return bool(blocked & (1 << (signal.SIGINT - 1)))
 
 
 def test_resuming_from_a_damaged_checkpoint_names_the_file(tmp_path):
