@@ -366,6 +366,8 @@ def test_a_store_opened_by_a_relative_path_records_absolute_checkpoint_paths(tmp
     [
         ("why-fig5-ppo2", {"anneal_learning_rate", "clip_value_loss", "normalize_rewards"}),
         ("why-fig5-reward-scaling", {"normalize_rewards"}),
+        ("why-fig5-lr-annealing", {"anneal_learning_rate"}),
+        ("why-fig5-value-clipping", {"clip_value_loss"}),
         ("why-fig5-v1-alive-bonus", {"termination_bonus"}),
         ("why-fig5-budget", {"steps"}),
         ("why-fig5-lambda0.99", {"gae_lambda"}),

@@ -223,6 +223,17 @@ INVESTIGATIONS: tuple[Experiment, ...] = (
         "normalize_rewards=true",
     ),
     _why_fig5(
+        "lr-annealing",
+        "with ppo2's learning-rate annealing alone (the step size falls linearly to 0 over "
+        "training), no value-loss clipping or reward scaling",
+        "anneal_learning_rate=true",
+    ),
+    _why_fig5(
+        "value-clipping",
+        "with ppo2's value-loss clipping alone, no learning-rate annealing or reward scaling",
+        "clip_value_loss=true",
+    ),
+    _why_fig5(
         "v1-alive-bonus",
         "with Gym v1's reward: the alive bonus paid on the falling step too",
         "termination_bonus=1",
