@@ -4,6 +4,8 @@ A PPO run's metrics keep its wall seconds, its steps per second and the size of 
 group it trained in (`tl_core.agents.ppo`). The estimate for runs to be trained takes the
 median speed of stored runs of the same environment (of any PPO run when there are none),
 from groups of the nearest size, and lets the server's workers train the groups side by side.
+Where it has to guess (another environment, a larger group) it guesses slow: see
+`per_run_rate`.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from tl_core.presets import step_cost
 from tl_core.runs import RunSpec
 
 
@@ -65,12 +68,29 @@ def training_estimate(
     size = max(len(group) for group in groups)
     nearest = min(abs(s.group_size - size) for s in pool)
     sample = [s for s in pool if abs(s.group_size - size) == nearest]
-    rate = statistics.median(s.steps_per_second for s in sample)
+    rate = statistics.median(per_run_rate(s, env_id, size) for s in sample)
     group_seconds = max(max(int(spec.config["steps"]) for spec in group) / rate for group in groups)
     rounds = math.ceil(len(groups) / max(1, workers))
     where = f"{env_id} runs" if same_env else f"PPO runs (none of {env_id} is stored)"
+    scaled = []
+    if not same_env and step_cost(env_id) != 1.0:
+        scaled.append(f"an {env_id} step taken as {step_cost(env_id):g} Hopper steps")
+    if sample[0].group_size < size:
+        scaled.append(f"a group of {size} taken to share its worker's steps/s")
     basis = (
-        f"{len(sample)} stored {where} trained here at a median {rate:,.0f} steps/s per run "
-        f"in groups of {sample[0].group_size}; {len(groups)} group(s) on {workers} worker(s)"
+        f"{len(sample)} stored {where} trained here at a median "
+        f"{statistics.median(s.steps_per_second for s in sample):,.0f} steps/s per run in "
+        f"groups of {sample[0].group_size}"
+        + (f" ({'; '.join(scaled)}: {rate:,.0f} steps/s per run)" if scaled else "")
+        + f"; {len(groups)} group(s) on {workers} worker(s)"
     )
     return Estimate(rounds * group_seconds, basis)
+
+
+def per_run_rate(speed: MeasuredSpeed, env_id: str, group_size: int) -> float:
+    """The steps/s per run `speed` foretells for a run of `env_id` in a group of `group_size`.
+    Erring slow: a larger group is taken to share the worker's steps/s among its runs (a
+    group runs a little faster than that), a smaller one to run no faster per run than the
+    measured group (it runs faster); a step of another environment costs as `step_cost` says."""
+    rate = speed.steps_per_second * min(1.0, speed.group_size / group_size)
+    return rate * step_cost(speed.env_id) / step_cost(env_id)

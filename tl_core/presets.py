@@ -251,6 +251,14 @@ MUJOCO_TASKS = {  # preset name -> (Gymnasium id, time limit)
     "reacher": ("Reacher-v5", 50),
     "swimmer": ("Swimmer-v5", 1000),
 }
+# What a step of these tasks costs, in Hopper steps (larger models); the others' cost 1
+STEP_COST = {"Ant-v5": 3.0, "Humanoid-v5": 4.0, "HumanoidStandup-v5": 4.0}
+
+
+def step_cost(env_id: str) -> float:
+    return STEP_COST.get(env_id, 1.0)
+
+
 for _name, (_env_id, _limit) in MUJOCO_TASKS.items():
     register(
         Preset(

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from tl_core.campaign.experiments import Experiment, Variant
+from tl_core.presets import step_cost
 from tl_core.runs.spec import RunSpec, specs_for
 from tl_core.runs.store import FINAL_STATUSES
 from tl_core.time_limits import Switches
@@ -28,8 +29,6 @@ CURVE_KEYS = ("step", "return", "discounted_return", "length", "training_return"
 # steps a second of one worker training a group of 10 Hopper seeds (bench/ppo_throughput.py),
 # for estimates before the campaign has measured its own
 DEFAULT_WORKER_RATE = 7000.0
-# Ant and Humanoid cost this many Hopper steps a step
-STEP_COST = {"ant": 3.0, "humanoid": 4.0}
 WRITE_POLL_SECONDS = 5.0  # how often the campaign looks for a variant whose runs all ended
 
 Say = Callable[[str], None]
@@ -417,9 +416,8 @@ def estimate(
             continue
         own = sum(int(s.config["steps"]) for s in item.specs if s.key not in counted)
         counted.update(s.key for s in item.specs)
-        left += max(0, own - done_steps.get(_label(item), 0)) * STEP_COST.get(
-            item.experiment.preset, 1.0
-        )
+        env_id = item.specs[0].config.get("env_id", "") if item.specs else ""
+        left += max(0, own - done_steps.get(_label(item), 0)) * step_cost(env_id)
     rate = measured_rate([*items, *measured_from], out) or DEFAULT_WORKER_RATE
     per_second = rate * max(1, workers)
     return {
