@@ -3,7 +3,8 @@
 One `tl serve` and one Chromium for the module. Opening every view must start no PPO run
 (the store then holds no PPO run that was ever started or queued); a view whose settings
 have a stored or shipped policy plays it from its first frames (never an "untrained"
-policy); Walker2d, for which nothing is shipped, says so and offers Train with an estimate.
+policy); settings with nothing stored or shipped (Fig. 3's Ant) say so and offer Train with an
+estimate.
 """
 
 from __future__ import annotations
@@ -19,9 +20,15 @@ import pytest
 
 from app.share_link import LinkState, page_url, parse_link
 from app.views import VIEWS, view_title
-from tests.dashboard_support import ServeProcess, choose_view, open_dashboard, save_page
+from tests.dashboard_support import (
+    ServeProcess,
+    choose_option,
+    choose_view,
+    open_dashboard,
+    save_page,
+)
 
-SHIPPED_MUJOCO_VIEWS = ("photo-finish", "peb-hopper", "cube-pusher", "inverted-pendulum")
+SHIPPED_MUJOCO_VIEWS = ("photo-finish", "peb-hopper", "walker", "cube-pusher", "inverted-pendulum")
 
 
 @pytest.fixture(scope="module")
@@ -56,21 +63,21 @@ def test_opening_every_view_starts_no_ppo_run(serve, browser, store_path):
     page.close()
 
 
-def test_walker_says_nothing_is_shipped_and_offers_training_with_an_estimate(
+def test_settings_with_nothing_stored_say_so_and_offer_training_with_an_estimate(
     serve, browser, store_path
 ):
+    """Fig. 3's Ant: nothing is shipped for Ant-v5 and the campaign has not committed it."""
     page = open_dashboard(browser, serve.url, 1280, 720)
-    choose_view(page, view_title("walker"))
-    page.get_by_text("nothing is stored or shipped for Walker2d-v5").first.wait_for(timeout=30_000)
+    choose_view(page, view_title("learning-curves"))
+    choose_option(page, "Experiment", "Fig. 3: Ant TA vs PPO")
+    page.get_by_text("nothing is stored or shipped for Ant-v5").first.wait_for(timeout=30_000)
     train = page.get_by_role("button", name=re.compile(r"^Train \(≈ \d+ min on this machine\)"))
     train.wait_for(timeout=10_000)
     minutes = int(re.search(r"≈ (\d+) min", train.inner_text()).group(1))
     basis = page.get_by_text(re.compile(r"steps/s per run")).first.inner_text()
-    print(f"\nwalker: {train.inner_text()}; {basis}")
-    assert minutes >= 1 and "none of Walker2d-v5 is stored" in basis
-    text = page.locator("body").inner_text()
-    assert "untrained" not in text and "policy after" not in text  # nothing plays
-    save_page(page, "walker-nothing-shipped-1280x720")
+    print(f"\nant: {train.inner_text()}; {basis}")
+    assert minutes >= 1 and "none of Ant-v5 is stored" in basis
+    save_page(page, "ant-nothing-stored-1280x720")
     assert started_ppo_runs(store_path) == 0
     page.close()
 

@@ -19,7 +19,8 @@ from app.views.inverted_pendulum import padded, perfect_return
 from tests.dashboard_support import canvas_image, changed_fraction, choose_view, save_page
 from tests.test_mujoco_viser import FakeScene
 
-MUJOCO_VIEWS = ("photo-finish", "peb-hopper", "cube-pusher", "inverted-pendulum")  # shipped
+# shipped; Walker2d, the PEB hopper's view on another body, plays in test_dashboard_projector
+MUJOCO_VIEWS = ("photo-finish", "peb-hopper", "cube-pusher", "inverted-pendulum")
 PLAYING = re.compile(r"policy after")
 
 # -- the player, without a browser ---------------------------------------------------------------

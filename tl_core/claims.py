@@ -708,6 +708,35 @@ def _typical_peb_survival(variant: str) -> float:
     return float(_campaign().runs[demo.run_key].evaluation["median_survival"])
 
 
+@claim(
+    "shipped Walker2d, PEB (seed 0, 1M steps): steps survived (static/MANIFEST.json)", fmt="{:,.0f}"
+)
+def walker_shipped_peb_survival() -> float:
+    return _shipped_metric("walker-peb-peb", "length")
+
+
+@claim(
+    "shipped Walker2d, standard (seed 0, 1M steps): steps survived (static/MANIFEST.json)",
+    fmt="{:,.0f}",
+)
+def walker_shipped_standard_survival() -> float:
+    return _shipped_metric("walker-peb-standard", "length")
+
+
+@claim("the weight γ^500 of a reward 500 steps ahead at γ=0.99", fmt="{:.3f}")
+def weight_500_steps_ahead_gamma099() -> float:
+    return 0.99**500
+
+
+def _shipped_metric(name: str, metric: str) -> float:
+    from tl_core.shipped import load_manifest
+
+    entry = next((a for a in load_manifest()["artifacts"] if a["name"] == name), None)
+    if entry is None or entry["metric"]["name"] != metric:
+        raise LookupError(f"static/MANIFEST.json has no {metric} for {name}")
+    return float(entry["metric"]["value"])
+
+
 @claim("the effective horizon 1/(1-γ) at γ=0.99, in steps", fmt="{:.0f}")
 def effective_horizon_gamma099() -> float:
     from fractions import Fraction  # exact: 1 / (1 - 0.99) in floats is 99.99999999999991

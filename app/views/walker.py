@@ -14,6 +14,8 @@ class WalkerView(PEBLocomotionView):
     campaign = ("fig6-walker", ("T300",))
     summary = (
         "Walker2d-v5 trained on 300-step episodes, played here without a time limit (up to "
-        "10^6 steps). PEB bootstraps at the timeouts and keeps walking; the standard agent "
-        "treated each timeout as a fall, without seeing it come."
+        "10^6 steps). Until the campaign's ten seeds are committed it plays the shipped pair, "
+        "seed 0 at 1M steps, which disagrees with the paper: the PEB walker is faster (the "
+        "higher discounted return) but falls after a few hundred steps, the standard one "
+        "after a couple of thousand. Lesson 8 gives the numbers."
     )
