@@ -391,6 +391,31 @@ def test_each_fig5_investigation_changes_one_thing_of_its_time_aware_runs(name, 
         assert {k for k in spec.config if spec.config[k] != before.get(k)} == changed
 
 
+def test_the_ten_seed_ppo2_investigation_is_fig5_at_gamma099_with_ppo2_and_reuses_its_runs():
+    """why-fig5-ppo2-ten-seeds: Fig. 5's γ=0.99 runs, both agents, all ten seeds, with ppo2's
+    three details; its first five TA runs are why-fig5-ppo2's (the same run keys)."""
+    from tl_core.campaign.experiments import BY_NAME
+
+    why, paper = BY_NAME["why-fig5-ppo2-ten-seeds"], BY_NAME["fig5-photo-finish"]
+    base = {
+        (s.agent, s.seed): s.config
+        for s in runner.variant_specs(paper, paper.variants[0])
+        if s.config["gamma"] == 0.99
+    }
+    asked = runner.variant_specs(why, why.variants[0])
+    assert {(s.agent, s.seed) for s in asked} == set(base)
+    for spec in asked:
+        before = base[spec.agent, spec.seed]
+        assert {k for k in spec.config if spec.config[k] != before.get(k)} == {
+            "anneal_learning_rate",
+            "clip_value_loss",
+            "normalize_rewards",
+        }
+    five = BY_NAME["why-fig5-ppo2"]
+    shared = {s.key for s in runner.variant_specs(five, five.variants[0])}
+    assert shared == {s.key for s in asked if s.agent == "ta" and s.seed in PAPER_SEEDS[:5]}
+
+
 @pytest.mark.parametrize(
     ("name", "changed"),
     [

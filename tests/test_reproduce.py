@@ -205,3 +205,35 @@ def test_fig6_is_judged_from_the_committed_seeds_and_reports_its_investigations(
     assert not [n for n in figure["notes"] if "Traceback" in n or "Error" in n]
     [note] = [n for n in figure["notes"] if "why-fig6-sampled" in n]
     assert "(0 of 2 seeds reach" in note or "(1 of 2 seeds reach" in note
+
+
+def test_an_investigation_with_both_agents_is_judged_by_fig5s_own_rule_under_its_name():
+    """why-fig5-ppo2-ten-seeds becomes a claim of its own, judged as Fig. 5's is (7 of 10 TA
+    photo finishes, at most 3 standard, TA ahead); the one-agent investigations stay notes."""
+    from tl_core.campaign.experiments import BY_NAME, INVESTIGATIONS
+    from tl_core.reproduce.photo_finish import _claims, _judges_the_claim, judged_in
+
+    assert [e.name for e in INVESTIGATIONS if _judges_the_claim(e)] == ["why-fig5-ppo2-ten-seeds"]
+
+    def seeds(finishes: int, x: float) -> list[dict]:
+        return [
+            {
+                "seed": seed,
+                "photo_finish": index < finishes,
+                "photo_finish_fraction": 1.0 if index < finishes else 0.0,
+                "median_end_step": 298 if index < finishes else 260,
+                "mean_final_x": x + 0.01 * index,
+            }
+            for index, seed in enumerate(range(0, 10_000, 1000))
+        ]
+
+    experiment = BY_NAME["why-fig5-ppo2-ten-seeds"]
+    held = _claims({"ta": seeds(8, 7.0), "standard": seeds(1, 5.0)}, 0.99, 300)
+    failed = _claims({"ta": seeds(6, 7.0), "standard": seeds(1, 5.0)}, 0.99, 300)
+    [held], [failed] = (
+        [judged_in(c, experiment) for c in held],
+        [judged_in(c, experiment) for c in failed],
+    )
+    assert (held.verdict, failed.verdict) == ("holds", "fails")
+    assert held.claim.startswith("γ=0.99, in why-fig5-ppo2-ten-seeds: the time-aware agent")
+    assert held.seeds == list(range(0, 10_000, 1000))

@@ -216,6 +216,17 @@ INVESTIGATIONS: tuple[Experiment, ...] = (
         "annealing, value-loss clipping, reward scaling",
         *PPO2,
     ),
+    Experiment(
+        "why-fig5-ppo2-ten-seeds",
+        "Fig. 5",
+        "hopper-photo-finish",
+        ("ta", "standard"),
+        (Variant("gamma0.99-ppo2", ("gamma=0.99", "steps=2000000", *PPO2)),),
+        "Fig. 5 at γ=0.99 as Baselines' ppo2 trains: learning-rate annealing, value-loss "
+        "clipping, reward scaling; both agents, the ten seeds, 2M steps, judged by Fig. 5's "
+        "rule (its TA seeds 0..4000 are why-fig5-ppo2's runs).",
+        measure="photo-finish",
+    ),
     _why_fig5(
         "reward-scaling",
         "with ppo2's reward scaling alone (each reward divided by the running spread of the "

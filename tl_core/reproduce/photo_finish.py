@@ -9,6 +9,7 @@ or below 0.8 m; a seed does one when half its episodes do; the claim holds when 
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -64,6 +65,7 @@ class PhotoFinish:
             claims += _claims(records, gamma, limit)
             notes.append(_dive_note(ctx, [s for s in group if s.agent == "ta"], gamma))
         if not ctx.quick:
+            claims += investigation_claims(ctx, limit)
             notes += investigation_notes(ctx)
         fig.update_layout(height=420, title=f"Hopper, T={limit}: how the evaluation episodes end")
         seeds = sorted({s.seed for s in specs})
@@ -98,12 +100,44 @@ def investigation_notes(ctx: Context) -> list[str]:
         if not specs or any(r is None for r in records):
             notes.append(f"{label} Not run yet: `tl campaign run {experiment.name}`.")
             continue
+        if _judges_the_claim(experiment):
+            notes.append(f"{label} Judged as a claim of its own (above).")
+            continue
         before = [ctx.evaluation(baseline[s.seed]) for s in specs if s.seed in baseline]
         notes.append(
             f"{label} {_finishes(records)}; Fig. 5's own runs, same seeds: "
             f"{_finishes(before) if before and None not in before else 'not at hand'}."
         )
     return notes
+
+
+def investigation_claims(ctx: Context, limit: int) -> list[ClaimResult]:
+    """Fig. 5's claim at γ=0.99 judged again, by the same rule, on each committed
+    investigation that trains both agents (`why-fig5-ppo2-ten-seeds`: the claim as the paper's
+    PPO implementation would test it). The claim measured with our defaults stays as it is."""
+    from tl_core.campaign.experiments import INVESTIGATIONS
+
+    claims = []
+    for experiment in (e for e in INVESTIGATIONS if _judges_the_claim(e)):
+        specs = ctx.campaign_specs(experiment.name)
+        if not specs or any(ctx.evaluation(s) is None for s in specs):
+            continue
+        records = {
+            agent: [_record(ctx, s) for s in sorted(runs, key=lambda s: s.seed)]
+            for agent, runs in by_agent(specs).items()
+        }
+        claims += [judged_in(claim, experiment) for claim in _claims(records, 0.99, limit)]
+    return claims
+
+
+def _judges_the_claim(experiment) -> bool:
+    return experiment.name.startswith("why-fig5-") and set(experiment.agents) == {"ta", "standard"}
+
+
+def judged_in(claim: ClaimResult, experiment) -> ClaimResult:
+    """`claim` as judged on `experiment`'s runs: its text names them."""
+    gamma, words = claim.claim.split(": ", 1)
+    return dataclasses.replace(claim, claim=f"{gamma}, in {experiment.name}: {words}")
 
 
 def _finishes(records: list[dict[str, Any]]) -> str:
