@@ -533,6 +533,26 @@ def photo_finish_ppo2_ta_seeds_gamma099() -> float:
     return _finishes_in(_campaign_records("why-fig5-ppo2", "gamma0.99-ppo2", "ta"))
 
 
+@claim(
+    "why-fig5-lr-annealing (Fig. 5 at γ=0.99 with ppo2's learning-rate annealing alone): "
+    "time-aware seeds that do a photo finish",
+    fmt="{:.0f}",
+)
+def photo_finish_lr_annealing_ta_seeds_gamma099() -> float:
+    return _finishes_in(_campaign_records("why-fig5-lr-annealing", "gamma0.99-lr-annealing", "ta"))
+
+
+@claim(
+    "why-fig5-reward-scaling (Fig. 5 at γ=0.99 with ppo2's reward scaling alone): time-aware "
+    "seeds that do a photo finish",
+    fmt="{:.0f}",
+)
+def photo_finish_reward_scaling_ta_seeds_gamma099() -> float:
+    return _finishes_in(
+        _campaign_records("why-fig5-reward-scaling", "gamma0.99-reward-scaling", "ta")
+    )
+
+
 @claim("why-fig5-ppo2: the seeds it trains (the first of the paper's)", fmt="{:.0f}")
 def photo_finish_ppo2_seed_count() -> float:
     return float(len(_campaign_records("why-fig5-ppo2", "gamma0.99-ppo2", "ta")))
