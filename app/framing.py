@@ -35,6 +35,7 @@ PHONE_ASPECT = 1.5  # a canvas this much taller than wide is taken for a phone's
 # its size in device pixels (a docked desktop canvas is rarely so narrow)
 SHEET_FRACTION = 0.6  # of the canvas's height, at most, under that sheet
 MARGIN = 0.04  # of the free rectangle's size, on each side
+CROWDED = 0.005  # share of the label area on other labels past which a framing is crowded
 NEAR_METRES = 0.25  # a shot's points this close to a framed one's: the frame still holds it
 
 
@@ -204,7 +205,45 @@ def fit(shot: Shot, width: float, height: float, fov: float, label_scale: float 
     label, the label may reach past its edge."""
     rects = free_rects(width, height, [cover.scaled(label_scale) for cover in shot.covers])
     fits = [_fit_in(shot, rect, width, height, fov, label_scale) for rect in rects]
-    return min(fits, key=lambda fitted: fitted[0])[1]
+
+    def preference(fitted: tuple[float, Camera]) -> tuple[bool, float]:
+        # labels keep their pixel size as the shot shrinks: a part that shows it biggest can
+        # pile the labels of two lanes on each other, where another part keeps them apart
+        crowded = label_overlap(shot, fitted[1], width, height, fov, label_scale) > CROWDED
+        return crowded, fitted[0]
+
+    return min(fits, key=preference)[1]
+
+
+def label_overlap(
+    shot: Shot, camera: Camera, width: float, height: float, fov: float, label_scale: float = 1.0
+) -> float:
+    """The share of the shot's label area that lies on another label, seen by `camera`."""
+    if len(shot.labels) < 2:
+        return 0.0
+    anchors = projected(
+        camera, np.array([label.position for label in shot.labels]), width, height, fov
+    )
+    reach = np.array([label.extents() for label in shot.labels]) * label_scale  # l, r, up, down
+    boxes = np.stack(
+        [
+            anchors[:, 0] - reach[:, 0],
+            anchors[:, 1] - reach[:, 2],
+            anchors[:, 0] + reach[:, 1],
+            anchors[:, 1] + reach[:, 3],
+        ],
+        axis=1,
+    )
+    wide = np.minimum(boxes[:, None, 2], boxes[None, :, 2]) - np.maximum(
+        boxes[:, None, 0], boxes[None, :, 0]
+    )
+    tall = np.minimum(boxes[:, None, 3], boxes[None, :, 3]) - np.maximum(
+        boxes[:, None, 1], boxes[None, :, 1]
+    )
+    shared = np.clip(wide, 0, None) * np.clip(tall, 0, None)
+    np.fill_diagonal(shared, 0.0)
+    area = float(np.sum((boxes[:, 2] - boxes[:, 0]) * (boxes[:, 3] - boxes[:, 1])))
+    return float(shared.sum() / 2) / area if area > 0 else 0.0
 
 
 def _fit_in(

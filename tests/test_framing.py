@@ -166,3 +166,34 @@ def test_a_resize_fits_again_until_the_user_moves_the_camera(monkeypatch):
     assert camera.position == (5.0, -3.0, 2.0) and fitter.aimed == wider  # theirs stays
     fitter.frame(LANES)  # a new shot (another view, other settings) is framed again
     assert not fitter.user_moved and camera.position == fitter.aimed.position
+
+
+def test_labels_that_would_pile_up_in_the_part_showing_the_shot_biggest_go_where_they_do_not():
+    """The Last Moment's two lanes (the view's own shot) beside its plot window at 1280x720:
+    above the window the shot is biggest, but the lanes' labels, their pixel size fixed, fall
+    on each other there; beside it they keep apart, and that is where the shot goes."""
+    from app.framing import CROWDED, _fit_in, label_overlap
+
+    points, labels = [], []
+    for y, name in ((0.0, "Standard"), (-3.6, "TA")):
+        points += [box((-0.8, y - 0.8, -0.9), (3.8, y + 0.8, 0.9))]
+        points += [np.array([(x, y - 1.75, -0.1) for x in np.arange(8) * 0.42 - 0.4])]
+        labels += [
+            Label((0.0, y - 0.8, -0.3), "A", "top-center", 1.3),
+            Label((3.0, y - 0.8, -0.8), "B (trap: −1 per step)", "top-center", 1.1),
+            Label((1.5, y, 0.85), "jump: +1", "bottom-center", 0.8),
+            Label((-1.0, y, 0.1), name, "center-right"),
+            Label((0.0, y, 0.65), "training…", "bottom-center"),
+            Label((-0.7, y - 1.75, -0.1), "time left", "center-right", 0.8),
+        ]
+    cover = Cover("bottom-left", 440, 381)
+    shot = Shot(np.concatenate(points), direction(53.0), tuple(labels), (cover,))
+    above, beside = (0.0, 0.0, 892, 323), (456, 0.0, 892, 720)
+    assert {above, beside} <= set(free_rects(892, 720, [cover]))
+    biggest = _fit_in(shot, above, 892, 720, FOV, 1.0)
+    apart = _fit_in(shot, beside, 892, 720, FOV, 1.0)
+    assert biggest[0] < apart[0]  # above the window the shot is bigger...
+    assert label_overlap(shot, biggest[1], 892, 720, FOV) > CROWDED  # ...and its labels pile up
+    camera = fit(shot, 892, 720, FOV)
+    assert label_overlap(shot, camera, 892, 720, FOV) <= CROWDED
+    assert camera == apart[1]
