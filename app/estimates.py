@@ -73,8 +73,9 @@ def training_estimate(
     rounds = math.ceil(len(groups) / max(1, workers))
     where = f"{env_id} runs" if same_env else f"PPO runs (none of {env_id} is stored)"
     scaled = []
-    if not same_env and step_cost(env_id) != 1.0:
-        scaled.append(f"an {env_id} step taken as {step_cost(env_id):g} Hopper steps")
+    if any(step_cost(s.env_id) != step_cost(env_id) for s in sample):
+        costly = sorted(e for e in {s.env_id for s in sample} | {env_id} if step_cost(e) != 1)
+        scaled += [f"a step of {e} taken as {step_cost(e):g} Hopper steps" for e in costly]
     if sample[0].group_size < size:
         scaled.append(f"a group of {size} taken to share its worker's steps/s")
     basis = (

@@ -42,7 +42,7 @@ def test_another_environment_is_priced_by_its_step_cost():
     assert hopper.seconds == pytest.approx(400.0)
     assert ant.seconds == pytest.approx(3 * 400.0)
     assert "none of Ant-v5 is stored" in ant.basis
-    assert "an Ant-v5 step taken as 3 Hopper steps" in ant.basis
+    assert "a step of Ant-v5 taken as 3 Hopper steps" in ant.basis
     back = training_estimate(
         [stored("Ant-v5", 1, 1_000_000, 1200.0)], [group("Hopper-v5", 1, 10**6)], 1
     )
