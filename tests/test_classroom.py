@@ -6,6 +6,7 @@ import urllib.parse
 import pytest
 
 from app.classroom import Classroom
+from app.views import view_title
 from tests.dashboard_support import (
     ServeProcess,
     choose_option,
@@ -70,8 +71,9 @@ def test_a_wrong_token_is_a_student_and_students_cannot_start_ppo(classroom_serv
     page = open_dashboard(browser, bad)
     page.get_by_text("you follow the teacher").wait_for(timeout=10_000)
     page.get_by_label("Explore on my own").click()
-    choose_view(page, "Walker2d (Fig. 6)")  # nothing shipped for it: it would need training
-    page.get_by_text("nothing stored for these settings").first.wait_for(timeout=20_000)
+    choose_view(page, view_title("learning-curves"))
+    choose_option(page, "Experiment", "Fig. 3: Ant TA vs PPO")  # nothing shipped: it needs training
+    page.get_by_text("nothing is stored or shipped for Ant-v5").first.wait_for(timeout=20_000)
     page.get_by_role("button", name=re.compile("^Train")).click()
     page.get_by_text("only the teacher starts PPO runs").first.wait_for(timeout=20_000)
     page.close()
