@@ -167,6 +167,8 @@ MANIFEST_KEYS = {
     "photo-finish-ta": "cbf4651e46ff31da2ae58717",
     "queue-of-cars-standard": "a14071e794131b1f89029244",
     "queue-of-cars-ta": "a7156becbda691fdd2d7d8d9",
+    "walker-peb-peb": "b6caadc862f626c2bd5bf94b",
+    "walker-peb-standard": "925ac45e6a39bd7b4de21a00",
 }
 
 
