@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import signal
 import socket
 import subprocess
 import sys
@@ -68,9 +67,6 @@ class ServeProcess:
             text=True,
             cwd=ROOT,
             env={**os.environ},
-            # Ctrl-C reaches it as from a terminal, even when the tests run as a background job
-            # (whose children start with SIGINT ignored)
-            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         )
         self.output: list[str] = []
         self.url = self._wait_for_line(r"open (http://[\w.:]+)", timeout=30)

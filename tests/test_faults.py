@@ -160,7 +160,11 @@ def test_killing_the_server_while_it_writes_keeps_the_store_whole(tmp_path):
 def test_ctrl_c_stops_the_server_whichever_thread_the_kernel_hands_it_to(tmp_path):
     """Linux gives a process's SIGINT to any thread that does not block it; handed to one of
     the server's threads, it must still stop the server (it once left `tl serve` up)."""
-    serve = ServeProcess(tmp_path / "runs.sqlite", workers=1)
+    # SIGINT as from a terminal, even where the tests run as a background job (whose children
+    # start with it ignored); `env` execs the server, so the pid is the server's
+    serve = ServeProcess(
+        tmp_path / "runs.sqlite", workers=1, prefix=("env", "--default-signal=INT")
+    )
     try:
         pid = serve.process.pid
         others = [int(tid) for tid in os.listdir(f"/proc/{pid}/task") if int(tid) != pid]
