@@ -530,7 +530,7 @@ def photo_finish_ta_seeds_gamma099() -> float:
     fmt="{:.0f}",
 )
 def photo_finish_ppo2_ta_seeds_gamma099() -> float:
-    return _finishes_in(_campaign_records("why-fig5-ppo2", "gamma0.99-ppo2", "ta"))
+    return _why_fig5_finishes("ppo2")
 
 
 @claim(
@@ -539,7 +539,7 @@ def photo_finish_ppo2_ta_seeds_gamma099() -> float:
     fmt="{:.0f}",
 )
 def photo_finish_lr_annealing_ta_seeds_gamma099() -> float:
-    return _finishes_in(_campaign_records("why-fig5-lr-annealing", "gamma0.99-lr-annealing", "ta"))
+    return _why_fig5_finishes("lr-annealing")
 
 
 @claim(
@@ -548,9 +548,12 @@ def photo_finish_lr_annealing_ta_seeds_gamma099() -> float:
     fmt="{:.0f}",
 )
 def photo_finish_reward_scaling_ta_seeds_gamma099() -> float:
-    return _finishes_in(
-        _campaign_records("why-fig5-reward-scaling", "gamma0.99-reward-scaling", "ta")
-    )
+    return _why_fig5_finishes("reward-scaling")
+
+
+def _why_fig5_finishes(name: str) -> float:
+    """The time-aware seeds of investigation why-fig5-NAME that do a photo finish."""
+    return _finishes_in(_campaign_records(f"why-fig5-{name}", f"gamma0.99-{name}", "ta"))
 
 
 @claim("why-fig5-ppo2: the seeds it trains (the first of the paper's)", fmt="{:.0f}")
