@@ -476,6 +476,19 @@ def test_investigations_run_by_name_only():
     ]
 
 
+def test_each_investigation_is_listed_under_the_figure_its_name_says():
+    """The report finds a figure's investigations by their `figure` field: a why-fig6-...
+    filed under Fig. 5 would be judged by the wrong figure's rule."""
+    from tl_core.campaign.experiments import INVESTIGATIONS, investigations_of
+
+    for experiment in INVESTIGATIONS:
+        number = experiment.name.removeprefix("why-fig").split("-")[0]
+        assert experiment.figure == f"Fig. {number}", experiment.name
+    assert {e.name for e in investigations_of("Fig. 3")} == {
+        "why-fig3-inverted-double-pendulum-ppo2"
+    }
+
+
 def test_an_experiment_that_measures_shipped_runs_again_reads_their_policy_files(tmp_path):
     """An investigation made of another experiment's runs (the same run keys, e.g.
     why-fig6-sampled of Fig. 6) trains nothing and ships no second copy of their policies."""

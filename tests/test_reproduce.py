@@ -210,10 +210,11 @@ def test_fig6_is_judged_from_the_committed_seeds_and_reports_its_investigations(
 def test_an_investigation_with_both_agents_is_judged_by_fig5s_own_rule_under_its_name():
     """why-fig5-ppo2-ten-seeds becomes a claim of its own, judged as Fig. 5's is (7 of 10 TA
     photo finishes, at most 3 standard, TA ahead); the one-agent investigations stay notes."""
-    from tl_core.campaign.experiments import BY_NAME, INVESTIGATIONS
+    from tl_core.campaign.experiments import BY_NAME, investigations_of
     from tl_core.reproduce.photo_finish import _claims, _judges_the_claim, judged_in
 
-    assert [e.name for e in INVESTIGATIONS if _judges_the_claim(e)] == ["why-fig5-ppo2-ten-seeds"]
+    judged = [e.name for e in investigations_of("Fig. 5") if _judges_the_claim(e)]
+    assert judged == ["why-fig5-ppo2-ten-seeds"]
 
     def seeds(finishes: int, x: float) -> list[dict]:
         return [

@@ -294,3 +294,8 @@ INVESTIGATIONS: tuple[Experiment, ...] = (
 )
 
 BY_NAME = {experiment.name: experiment for experiment in (*EXPERIMENTS, *INVESTIGATIONS)}
+
+
+def investigations_of(figure: str) -> tuple[Experiment, ...]:
+    """The investigations of `figure`'s claims (e.g. "Fig. 5"), in the order listed."""
+    return tuple(experiment for experiment in INVESTIGATIONS if experiment.figure == figure)

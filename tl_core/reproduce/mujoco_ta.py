@@ -142,10 +142,10 @@ def investigations(
     """Fig. 3's claim judged again, by the same rule, on each committed investigation of a
     task where it fails (`why-fig3-...`: both agents, the ten seeds, one thing changed), as a
     claim of its own named after it; a note for each one not run yet."""
-    from tl_core.campaign.experiments import BY_NAME, INVESTIGATIONS
+    from tl_core.campaign.experiments import BY_NAME, investigations_of
 
     claims, notes = [], []
-    for experiment in (e for e in INVESTIGATIONS if e.name.startswith("why-fig3-")):
+    for experiment in investigations_of("Fig. 3"):
         for variant in experiment.variants:
             specs = sorted(ctx.campaign_specs(experiment.name, variant.name), key=lambda s: s.seed)
             label = f"{experiment.name}: {experiment.budget}"

@@ -145,13 +145,13 @@ def _short_training_claim(
 
 def investigation_notes(ctx: Context) -> list[str]:
     """What each committed investigation of the Hopper's survival found
-    (`tl_core.campaign.experiments.INVESTIGATIONS`, "why-fig6-"), beside Fig. 6's own
+    (`tl_core.campaign.experiments.investigations_of`), beside Fig. 6's own
     evaluation of the same seeds at T=200."""
-    from tl_core.campaign.experiments import INVESTIGATIONS
+    from tl_core.campaign.experiments import investigations_of
 
     baseline = {(s.agent, s.seed): s for s in ctx.campaign_specs("fig6-hopper", "T200")}
     notes = []
-    for experiment in (e for e in INVESTIGATIONS if e.name.startswith("why-fig6-")):
+    for experiment in investigations_of("Fig. 6"):
         variant = experiment.variants[0].name
         runs = [
             run

@@ -87,13 +87,13 @@ def investigation_notes(ctx: Context) -> list[str]:
     """What each committed investigation of the failing γ=0.99 claim found
     (`tl_core.campaign.experiments.INVESTIGATIONS`): the TA seeds' photo finishes and end
     steps with one thing changed, beside the same seeds of Fig. 5's own runs."""
-    from tl_core.campaign.experiments import INVESTIGATIONS
+    from tl_core.campaign.experiments import investigations_of
 
     baseline = {
         s.seed: s for s in ctx.campaign_specs("fig5-photo-finish", "gamma0.99") if s.agent == "ta"
     }
     notes = []
-    for experiment in (e for e in INVESTIGATIONS if e.name.startswith("why-fig5-")):
+    for experiment in investigations_of("Fig. 5"):
         specs = ctx.campaign_specs(experiment.name)
         records = [ctx.evaluation(s) for s in specs]
         label = f"Why γ=0.99 fails, {experiment.name}: {experiment.budget}"
@@ -115,10 +115,10 @@ def investigation_claims(ctx: Context, limit: int) -> list[ClaimResult]:
     """Fig. 5's claim at γ=0.99 judged again, by the same rule, on each committed
     investigation that trains both agents (`why-fig5-ppo2-ten-seeds`: the claim as the paper's
     PPO implementation would test it). The claim measured with our defaults stays as it is."""
-    from tl_core.campaign.experiments import INVESTIGATIONS
+    from tl_core.campaign.experiments import investigations_of
 
     claims = []
-    for experiment in (e for e in INVESTIGATIONS if _judges_the_claim(e)):
+    for experiment in filter(_judges_the_claim, investigations_of("Fig. 5")):
         specs = ctx.campaign_specs(experiment.name)
         if not specs or any(ctx.evaluation(s) is None for s in specs):
             continue
@@ -131,7 +131,7 @@ def investigation_claims(ctx: Context, limit: int) -> list[ClaimResult]:
 
 
 def _judges_the_claim(experiment) -> bool:
-    return experiment.name.startswith("why-fig5-") and set(experiment.agents) == {"ta", "standard"}
+    return set(experiment.agents) == {"ta", "standard"}
 
 
 def judged_in(claim: ClaimResult, experiment) -> ClaimResult:
