@@ -105,8 +105,39 @@ def launch_chromium(playwright):
     return playwright.chromium.launch(executable_path=executable, args=CHROMIUM_FLAGS)
 
 
-def open_dashboard(browser, url: str, width: int = 1400, height: int = 850):
+# Here WebGL runs on the CPU (SwiftShader): while a page's 3D scene changes, Chromium's GPU
+# process takes 1-2 cores, and every click waits for its slow frames (Playwright checks that an
+# element stays still across two). viser renders nothing while its canvas is out of view, so a
+# test that reads only the panel may open the page with the scene moved out of the window
+# (`scene=False`): the panel, the scene's messages and the server are the same, and the lesson
+# walk takes 20 s instead of 130. Moved, not `display: none`: a canvas of no size stalls a
+# second page of the same browser for tens of seconds.
+_HIDDEN_SCENE = "tl-test-hidden-scene"
+_HIDE_SCENE = f"""document.addEventListener("DOMContentLoaded", () => {{
+  const style = document.createElement("style");
+  style.id = "{_HIDDEN_SCENE}";
+  style.textContent =
+    "div:has(> div > div > canvas[data-engine]) {{ transform: translateY(-300vh) !important; }}";
+  document.head.appendChild(style);
+}});"""
+
+
+def new_page(browser, width: int = 1400, height: int = 850, scene: bool = True):
+    """A page at `width` x `height`; `scene=False` moves the 3D view out (`_HIDE_SCENE`)."""
     page = browser.new_page(viewport={"width": width, "height": height})
+    if not scene:
+        page.add_init_script(_HIDE_SCENE)
+    return page
+
+
+def scene_hidden(page) -> bool:
+    return bool(page.evaluate(f"() => !!document.getElementById({_HIDDEN_SCENE!r})"))
+
+
+def open_dashboard(browser, url: str, width: int = 1400, height: int = 850, scene: bool = True):
+    """The dashboard, its View dropdown shown; `scene=False` for a test that reads the panel
+    alone (`_HIDE_SCENE`)."""
+    page = new_page(browser, width, height, scene)
     page.goto(url)
     page.get_by_role("combobox", name="View").wait_for(timeout=30_000)
     return page
@@ -131,6 +162,8 @@ def canvas_image(page, name: str | None = None) -> np.ndarray:
 
     from PIL import Image
 
+    if scene_hidden(page):
+        raise RuntimeError("the scene is hidden: open the page with scene=True")
     canvas = page.locator("canvas").first
     png = canvas.screenshot()
     if name is not None:

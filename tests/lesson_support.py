@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from app.lessons import Lesson, load_lessons
-from tests.dashboard_support import choose_option
+from tests.dashboard_support import choose_option, new_page
 
 LESSONS = load_lessons().lessons
 
@@ -46,9 +46,10 @@ def check_choice(page, choice: str) -> None:
     page.get_by_role("button", name="Check", exact=True).click()
 
 
-def open_page(browser, url: str, width: int = 1400, height: int = 850):
-    """A dashboard page, waited for as long as a busy machine needs to build it."""
-    page = browser.new_page(viewport={"width": width, "height": height})
+def open_page(browser, url: str, width: int = 1400, height: int = 850, scene: bool = True):
+    """A dashboard page, waited for as long as a busy machine needs to build it; `scene=False`
+    moves the 3D view out (`dashboard_support.new_page`)."""
+    page = new_page(browser, width, height, scene)
     page.goto(url)
     page.get_by_role("combobox", name="View").wait_for(timeout=120_000)
     return page

@@ -42,8 +42,8 @@ def test_students_follow_the_teacher_and_can_explore_on_their_own(classroom_serv
     assert classroom_server.teacher_link and classroom_server.url not in ("",)
     token = classroom_server.teacher_link.rsplit("%2F", 1)[-1]
     assert token not in "".join(classroom_server.output[:-1])  # printed once, in the link
-    teacher = open_dashboard(browser, classroom_server.teacher_link)
-    student = open_dashboard(browser, classroom_server.url)
+    teacher = open_dashboard(browser, classroom_server.teacher_link, scene=False)
+    student = open_dashboard(browser, classroom_server.url, scene=False)
     teacher.get_by_text("You are the teacher").wait_for(timeout=10_000)
     student.get_by_text("you follow the teacher").wait_for(timeout=10_000)
 
@@ -68,7 +68,7 @@ def test_students_follow_the_teacher_and_can_explore_on_their_own(classroom_serv
 def test_a_wrong_token_is_a_student_and_students_cannot_start_ppo(classroom_server, browser):
     good = classroom_server.teacher_link
     bad = good[:-3] + ("aaa" if not good.endswith("aaa") else "bbb")
-    page = open_dashboard(browser, bad)
+    page = open_dashboard(browser, bad, scene=False)
     page.get_by_text("you follow the teacher").wait_for(timeout=10_000)
     page.get_by_label("Explore on my own").click()
     choose_view(page, view_title("learning-curves"))
@@ -106,8 +106,8 @@ def test_while_paused_students_start_nothing_and_the_teacher_still_may():
 def room(classroom_server, browser):
     """A teacher and two students at the first lesson's number exercise (small pages: three
     software-rendered ones share the machine)."""
-    teacher = open_page(browser, classroom_server.teacher_link, 1100, 700)
-    students = [open_page(browser, classroom_server.url, 900, 600) for _ in range(2)]
+    teacher = open_page(browser, classroom_server.teacher_link, 1100, 700, scene=False)
+    students = [open_page(browser, classroom_server.url, 900, 600, scene=False) for _ in range(2)]
     number, lesson, index = exercise_step("time-limits-and-the-return", "number")
     choose_option(teacher, "Lesson", f"{number}. {lesson.title}")
     for _ in range(index):

@@ -55,7 +55,7 @@ def started_ppo_runs(store_path) -> int:
 
 
 def test_opening_every_view_starts_no_ppo_run(serve, browser, store_path):
-    page = open_dashboard(browser, serve.url, 1280, 720)
+    page = open_dashboard(browser, serve.url, 1280, 720, scene=False)
     for view_id in VIEWS:
         choose_view(page, view_title(view_id))
         page.wait_for_timeout(1500)
@@ -68,7 +68,7 @@ def test_settings_with_nothing_stored_say_so_and_offer_training_with_an_estimate
     serve, browser, store_path
 ):
     """Fig. 3's Ant: nothing is shipped for Ant-v5 and the campaign has not committed it."""
-    page = open_dashboard(browser, serve.url, 1280, 720)
+    page = open_dashboard(browser, serve.url, 1280, 720, scene=False)
     choose_view(page, view_title("learning-curves"))
     choose_option(page, "Experiment", "Fig. 3: Ant TA vs PPO")
     page.get_by_text("nothing is stored or shipped for Ant-v5").first.wait_for(timeout=30_000)

@@ -26,7 +26,7 @@ def first_line(markdown: str) -> str:
 
 
 def test_stepping_through_every_lesson(server, browser):
-    page = open_dashboard(browser, server.url)
+    page = open_dashboard(browser, server.url, scene=False)
     for number, lesson in enumerate(LESSONS, start=1):
         choose_option(page, "Lesson", f"{number}. {lesson.title}")
         for index, step in enumerate(lesson.steps):
@@ -35,8 +35,7 @@ def test_stepping_through_every_lesson(server, browser):
             view = page.get_by_role("combobox", name="View")
             expect(view).to_have_value(view_title(step.view), timeout=20_000)
             if index == 0:
-                page.wait_for_timeout(1500)
-                save_page(page, f"lesson-{lesson.id}")
+                save_page(page, f"lesson-{lesson.id}")  # the panel: the scene is moved out
             if step.answer:
                 answer = page.get_by_text("Answer:")
                 assert answer.count() == 0 or not answer.first.is_visible()
@@ -56,7 +55,7 @@ def test_stepping_through_every_lesson(server, browser):
 
 @pytest.mark.parametrize("lesson", LESSONS[:1], ids=lambda lesson: lesson.id)
 def test_a_step_applies_its_settings_to_the_view(server, browser, lesson):
-    page = open_dashboard(browser, server.url)
+    page = open_dashboard(browser, server.url, scene=False)
     choose_option(page, "Lesson", f"1. {lesson.title}")
     page.get_by_role("button", name="Next").click()  # step 2: TA, Compare off
     page.get_by_text("Step 2 of").wait_for(timeout=10_000)
@@ -70,7 +69,7 @@ def test_a_step_applies_its_settings_to_the_view(server, browser, lesson):
 def test_an_exercise_is_checked_wrong_then_right_through_the_page(server, browser):
     number, lesson, index = exercise_step("time-limits-and-the-return", "number")
     exercise = lesson.steps[index].exercise
-    page = open_page(browser, server.url)
+    page = open_page(browser, server.url, scene=False)
     go_to_step(page, number, lesson, index)
     page.get_by_text("Predict, then check").wait_for(timeout=10_000)
     assert page.get_by_text("the answer is").count() == 0  # predict first
@@ -93,7 +92,7 @@ def test_a_choice_exercise_is_checked_through_the_page(server, browser):
     number, lesson, index = exercise_step("state-aliasing-and-value-leakage", "choice")
     exercise = lesson.steps[index].exercise
     wrong = next(choice for choice in exercise.choices if choice != exercise.right_choice)
-    page = open_page(browser, server.url)
+    page = open_page(browser, server.url, scene=False)
     go_to_step(page, number, lesson, index)
     check_choice(page, wrong)
     page.get_by_text(f"Not quite: you answered {wrong}").wait_for(timeout=5_000)

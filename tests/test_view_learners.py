@@ -143,7 +143,7 @@ def test_last_moment_reinforce_plots_its_policy_beside_the_exact_answer(server, 
     from tests.dashboard_support import choose_view, open_dashboard, save_page, wait_until_status
     from tl_core.analysis.last_moment import exact_p_jump
 
-    page = open_dashboard(browser, server.url)
+    page = open_dashboard(browser, server.url, scene=False)
     choose_view(page, "The Last Moment problem")
     menu = page.get_by_role("combobox", name="Learner").locator("visible=true")
     menu.click()

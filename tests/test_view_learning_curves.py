@@ -312,7 +312,7 @@ def legend_texts(page) -> list[str]:
 
 
 def open_view(browser, server):
-    page = open_dashboard(browser, server.url)
+    page = open_dashboard(browser, server.url, scene=False)
     choose_view(page, TITLE)
     return page
 

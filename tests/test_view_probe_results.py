@@ -95,7 +95,7 @@ def test_the_table_states_the_exact_values_of_each_treatment():
 
 def test_the_page_shows_the_shipped_rows_and_a_new_probe_after_refresh(served, browser):
     serve, store = served
-    page = open_dashboard(browser, serve.url, width=1280, height=720)
+    page = open_dashboard(browser, serve.url, width=1280, height=720, scene=False)
     choose_view(page, TITLE)
     for target in shipped_targets():
         page.get_by_text(target, exact=True).first.wait_for(timeout=20_000)
@@ -123,7 +123,7 @@ def test_the_page_shows_the_shipped_rows_and_a_new_probe_after_refresh(served, b
     assert page.get_by_text("measured, ").count() == 1
     page.close()
 
-    wide = open_dashboard(browser, serve.url, width=1920, height=1080)
+    wide = open_dashboard(browser, serve.url, width=1920, height=1080, scene=False)
     choose_view(wide, TITLE)
     wide.get_by_text(NEW_TARGET, exact=True).first.wait_for(timeout=20_000)
     dismiss_notifications(wide)
