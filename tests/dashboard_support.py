@@ -109,9 +109,10 @@ def launch_chromium(playwright):
 # process takes 1-2 cores, and every click waits for its slow frames (Playwright checks that an
 # element stays still across two). viser renders nothing while its canvas is out of view, so a
 # test that reads only the panel may open the page with the scene moved out of the window
-# (`scene=False`): the panel, the scene's messages and the server are the same, and the lesson
-# walk takes 20 s instead of 130. Moved, not `display: none`: a canvas of no size stalls a
-# second page of the same browser for tens of seconds.
+# (`scene=False`): the panel, the scene's messages and the server are the same, and the walk
+# through every lesson takes 46-58 s instead of 170-300. Moved, not `display: none`: a canvas of
+# no size stalls a second page of the same browser for tens of seconds. Should viser's markup
+# change so that the rule matches nothing, these tests still pass, only slower.
 _HIDDEN_SCENE = "tl-test-hidden-scene"
 _HIDE_SCENE = f"""document.addEventListener("DOMContentLoaded", () => {{
   const style = document.createElement("style");
@@ -163,7 +164,7 @@ def canvas_image(page, name: str | None = None) -> np.ndarray:
     from PIL import Image
 
     if scene_hidden(page):
-        raise RuntimeError("the scene is hidden: open the page with scene=True")
+        raise RuntimeError("the scene is moved out of the window: open the page with scene=True")
     canvas = page.locator("canvas").first
     png = canvas.screenshot()
     if name is not None:

@@ -85,7 +85,7 @@ class PhotoFinish:
 
 def investigation_notes(ctx: Context) -> list[str]:
     """What each committed investigation of the failing γ=0.99 claim found
-    (`tl_core.campaign.experiments.INVESTIGATIONS`): the TA seeds' photo finishes and end
+    (`tl_core.campaign.experiments.investigations_of`): the TA seeds' photo finishes and end
     steps with one thing changed, beside the same seeds of Fig. 5's own runs."""
     from tl_core.campaign.experiments import investigations_of
 
