@@ -38,8 +38,8 @@ def test_two_goal_view_renders_and_ta_changes_what_it_shows(server, browser):
 
 
 def test_two_browsers_keep_independent_toggles(server, browser):
-    first = open_dashboard(browser, server.url)
-    second = open_dashboard(browser, server.url)
+    first = open_dashboard(browser, server.url, scene=False)
+    second = open_dashboard(browser, server.url, scene=False)
     first.get_by_label("Compare").click()
     first.get_by_label("Time-aware (TA)").click()
     time.sleep(1.0)
